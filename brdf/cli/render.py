@@ -20,9 +20,11 @@ _LIGHT_HELP = (
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--material", required=True, metavar="SPEC",
-                        help="model and parameters (lambert:albedo=0.5, ggx:alpha=0.1,eta=1.5, "
-                             "lambert:albedo=0.2+ggx:alpha=0.05), a model JSON file or an HDF5 "
-                             "store table; a value may be a CSV spectrum path")
+                        help="any material: a model spec (lambert:albedo=0.5+ggx:alpha=0.05; "
+                             "a value may be a CSV spectrum path), model JSON (text or .json "
+                             "file), a store table, a fit result (fit.h5[#NAME]), per-texel "
+                             "maps, an RGL .bsdf or a MERL .binary (RGB data are upsampled "
+                             "to spectra, Mallett-Yuksel 2019)")
     parser.add_argument("--light", action="append", required=True, metavar="LIGHT",
                         help=_LIGHT_HELP + "; repeat for several lights")
     parser.add_argument("--ambient", metavar="NAME[:intensity[:ka]]",
@@ -65,50 +67,6 @@ def _vector(text: str, what: str):
     if len(parts) != 3:
         raise BRDFValueError(f"{what} must be x,y,z; got {text!r}")
     return [_number(p, what) for p in parts]
-
-
-def parse_value(text: str):
-    """A parameter value: a number, a CSV spectrum path or a word (an option)."""
-    import spectra
-
-    try:
-        return float(text)
-    except ValueError:
-        pass
-    if Path(text).is_file():
-        return spectra.Spectrum.from_csv(text)
-    return text
-
-
-def parse_material(spec: str):
-    """``name:k=v,k=v[+name:...]``, a model JSON file or an HDF5 store table."""
-    from .. import models, store
-    from ..errors import BRDFValueError
-
-    path = Path(spec)
-    if path.suffix.lower() in (".h5", ".hdf5") or (path.is_file() and path.suffix != ".json"):
-        return store.open(path)
-    if path.suffix.lower() == ".json":
-        if not path.is_file():
-            from ..errors import BRDFFileNotFoundError
-
-            raise BRDFFileNotFoundError(f"--material: no such file {spec!r}")
-        return models.from_dict(json.loads(path.read_text()))
-    lobes = []
-    for part in spec.split("+"):
-        name, _, rest = part.strip().partition(":")
-        params = {}
-        for item in filter(None, rest.split(",")):
-            key, eq, value = item.partition("=")
-            if not eq:
-                raise BRDFValueError(
-                    f"--material: parameter {item!r} must be key=value (in {spec!r})")
-            params[key.strip()] = parse_value(value.strip())
-        lobes.append(models.create(name.strip(), **params))
-    total = lobes[0]
-    for lobe in lobes[1:]:
-        total = total + lobe
-    return total
 
 
 def parse_spectrum_name(name: str):
@@ -188,7 +146,9 @@ def run(args: argparse.Namespace) -> int:
     from ..render import default_scene, render, write_exr, write_png, write_spectral_exr
 
     width, height = parse_size(args.size)
-    material = parse_material(args.material)
+    from ..materials import load
+
+    material = load(args.material, what="--material")
     lights = [parse_light(t) for t in args.light]
     ambient = parse_ambient(args.ambient) if args.ambient else None
     scene = default_scene(material, lights, ambient=ambient, width=width, height=height)

@@ -25,7 +25,9 @@ from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFTypeError
 
 __all__ = ["load", "detect_format", "FORMATS"]
 
-FORMATS = ("rgl", "merl", "scan", "store", "measure")
+FORMATS = ("rgl", "merl", "scan", "store", "measure", "fit", "maps")
+#: the ``format`` attribute of each toolkit HDF5 kind (a file without one is a store table)
+_HDF5_KINDS = {"brdf-measurement": "measure", "brdf-fit": "fit", "brdf-texel-maps": "maps"}
 
 
 def detect_format(path: str | os.PathLike) -> str:
@@ -77,7 +79,7 @@ def _hdf5_kind(p: Path) -> str:
     with h5py.File(p, "r") as f:
         fmt = f.attrs.get("format", "")
     fmt = fmt.decode() if isinstance(fmt, bytes) else str(fmt)
-    return "measure" if fmt == "brdf-measurement" else "store"
+    return _HDF5_KINDS.get(fmt, "store")
 
 
 def load(path: str | os.PathLike, format: str | None = None):
@@ -127,4 +129,12 @@ def load(path: str | os.PathLike, format: str | None = None):
         from ..store import open as open_table
 
         return open_table(path)
+    if kind == "fit":
+        from ..fit.result import load_result
+
+        return load_result(path)
+    if kind == "maps":
+        from ..fit.maps import load_maps
+
+        return load_maps(path)
     raise BRDFFormatError(f"format must be one of {FORMATS}; got {kind!r}")

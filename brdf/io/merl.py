@@ -105,15 +105,25 @@ class MERLMaterial:
     def unmeasured_fraction(self) -> float:
         return float(1.0 - self.measured.mean())
 
-    def eval(self, wi, wo, wavelength=None) -> np.ndarray:
+    @property
+    def traits(self):
+        """Material flags: RGB (linear sRGB), isotropic, diffuse and glossy."""
+        from ..materials.rgb import CHANNELS, DEFAULT_SPACE
+        from ..materials.traits import Traits
+
+        return Traits(colour="rgb", channels=CHANNELS, colour_space=DEFAULT_SPACE,
+                      isotropic=True, lobes=("diffuse", "glossy"))
+
+    def eval(self, wi, wo, wavelength=None, x=None, y=None) -> np.ndarray:
         """f_r by nearest-cell look-up, as the reference MERL code does.
 
         Parameters
         ----------
         wi, wo : array (N, 3) or (3,)
             Unit directions (local frame).
-        wavelength : None
-            MERL data are RGB; any other value raises.
+        wavelength : None or array (L,)
+            None gives R, G, B; an array (L,) spectra upsampled from them
+            (:mod:`brdf.materials.rgb`).
 
         Returns
         -------
@@ -122,9 +132,11 @@ class MERLMaterial:
             (negative) value scaled, like the reference reader; use
             :meth:`measured_at` to mask them.
         """
-        if wavelength is not None:
-            raise BRDFValueError(f"wavelength must be None for MERL (RGB) data; got {wavelength!r}")
         wi, wo = direction_pairs(wi, wo)
+        if wavelength is not None:
+            from ..materials.bands import at_wavelengths
+
+            return at_wavelengths(self.eval(wi, wo), self.traits, wavelength)
         idx = self._indices(wi, wo)
         out = np.moveaxis(self.raw[(slice(None),) + idx], 0, -1) * MERL_SCALES
         out[(wi[:, 2] <= 0) | (wo[:, 2] <= 0)] = 0.0

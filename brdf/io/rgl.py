@@ -197,7 +197,18 @@ class RGLMaterial:
             out[above] = vals * scale[:, None]
         return out[:, 0] if scalar else out
 
-    def eval(self, wi, wo, wavelength=None) -> np.ndarray:
+    @property
+    def traits(self):
+        """Material flags: RGB (linear sRGB channels R, G, B) or spectral, isotropy."""
+        from ..materials.rgb import CHANNELS, DEFAULT_SPACE
+        from ..materials.traits import Traits
+
+        colour = (dict(colour="rgb", channels=CHANNELS, colour_space=DEFAULT_SPACE)
+                  if self.wavelengths is None else
+                  dict(colour="spectral", wavelengths=tuple(float(v) for v in self._lam)))
+        return Traits(**colour, isotropic=self.isotropic, lobes=("diffuse", "glossy"))
+
+    def eval(self, wi, wo, wavelength=None, x=None, y=None) -> np.ndarray:
         """The BRDF ``f_r`` (sr^-1, without the cosine) at direction pairs.
 
         Parameters
@@ -205,7 +216,8 @@ class RGLMaterial:
         wi, wo : array (N, 3) or (3,)
             Unit directions towards the light and the viewer (local frame, +z normal).
         wavelength : None, float or array (L,)
-            RGB files: must be None; the result holds the channels R, G, B.
+            RGB files: None gives the channels R, G, B (linear sRGB); an array (L,)
+            gives spectra upsampled from them (:mod:`brdf.materials.rgb`).
             Spectral files: None for every stored wavelength, a float for one
             (result (N,)), or an array (L,) (result (N, L)), in nm; values are
             linearly interpolated between the stored wavelengths and held
@@ -229,6 +241,10 @@ class RGLMaterial:
         (1, 3)
         """
         wi, wo = direction_pairs(wi, wo)
+        if self.wavelengths is None and wavelength is not None:
+            from ..materials.bands import at_wavelengths
+
+            return at_wavelengths(self.eval(wi, wo), self.traits, wavelength)
         value = self.eval_cos(wi, wo, wavelength)
         cos_o = np.maximum(wo[:, 2], _COS_FLOOR)
         if value.ndim == 2:

@@ -10,6 +10,7 @@ See docs/models.md.
 from . import ashikhmin, compound, diffuse, lafortune, microfacet, phong, ward  # noqa: F401
 from .base import Model
 from .params import Param, SampledSpectrum
-from .registry import available, create, from_dict, register
+from .registry import available, create, from_dict, model_class, register
 
-__all__ = ["Model", "Param", "SampledSpectrum", "available", "create", "from_dict", "register"]
+__all__ = ["Model", "Param", "SampledSpectrum", "available", "create", "from_dict", "model_class",
+           "register"]

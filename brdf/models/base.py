@@ -49,6 +49,8 @@ class Model:
     #: True when ``_evaluate`` already returns 0 below the horizon (skips a pass)
     _ZERO_BELOW: ClassVar[bool] = False
     OPTIONS: ClassVar[dict[str, tuple[Any, tuple]]] = {}
+    #: the lobe kinds this model has (brdf.materials.LOBE_KINDS), read by the render plan
+    LOBES: ClassVar[tuple[str, ...]] = ("glossy",)
 
     def __init__(self, **kwargs: Any) -> None:
         options = {}
@@ -70,8 +72,13 @@ class Model:
         known = {p.name for p in self._params}
         unknown = [k for k in kwargs if k not in known]
         if unknown:
+            import difflib
+
+            near = difflib.get_close_matches(
+                unknown[0], sorted(known | set(self.OPTIONS)), n=2, cutoff=0.6)
+            hint = f" (did you mean {' or '.join(repr(n) for n in near)}?)" if near else ""
             raise BRDFKeyError(
-                f"{self.name}: unknown parameter {unknown[0]!r}; its parameters are "
+                f"{self.name}: unknown parameter {unknown[0]!r}{hint}; its parameters are "
                 f"{[p.name for p in self._params]} and options {list(self.OPTIONS)}"
             )
         self._values = {
@@ -116,6 +123,19 @@ class Model:
         """Structural options (not fitted), e.g. ``{"fresnel": "conductor"}``."""
         return dict(self._options)
 
+    @property
+    def traits(self):
+        """The material flags (:class:`brdf.materials.Traits`): spectral or grey, lobes,
+        isotropy.  An analytic model is defined at every wavelength and position."""
+        from ..materials.traits import Traits
+
+        spectral = any(not isinstance(v, float) for v in self._values.values())
+        return Traits(colour="spectral" if spectral else "grey",
+                      isotropic=self._anisotropy() == 1.0, lobes=self._lobe_kinds())
+
+    def _lobe_kinds(self) -> tuple[str, ...]:
+        return tuple(self.LOBES)
+
     def __repr__(self) -> str:
         parts = [f"{k}={v!r}" for k, v in self._options.items()]
         for k, v in self._values.items():
@@ -130,7 +150,8 @@ class Model:
             p[par.name] = v if isinstance(v, float) else np.ascontiguousarray(v, dtype=dtype)
         return p
 
-    def eval(self, wi, wo, wavelength=None, *, dtype=None, out=None) -> np.ndarray:
+    def eval(self, wi, wo, wavelength=None, x=None, y=None, *, dtype=None,
+             out=None) -> np.ndarray:
         """f_r(wi, wo) in sr^-1, without the cosine factor.
 
         Parameters
@@ -139,6 +160,9 @@ class Model:
             Unit vectors in the local frame (towards light / viewer); they broadcast.
         wavelength : array_like, shape (L,), optional
             Wavelengths in nm.  Required when a parameter is spectral.
+        x, y : array_like, optional
+            Texture coordinates (the material contract's arguments); an analytic model
+            is spatially uniform and ignores them.
         dtype : float32 or float64, optional
             Computation precision (default float64, float32 when both wi and wo are
             float32 arrays).

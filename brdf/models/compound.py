@@ -98,6 +98,10 @@ class Sum(Model):
     def _anisotropy(self) -> float:
         return min(c._anisotropy() for c in self._components)
 
+    def _lobe_kinds(self) -> tuple[str, ...]:
+        kinds = {k for c in self._components for k in c._lobe_kinds()}
+        return tuple(k for k in ("diffuse", "glossy", "specular") if k in kinds)
+
     def _evaluate(self, wi, wo, p, mode, out=None):
         total = None
         for lab, c in zip(self._labels, self._components, strict=True):

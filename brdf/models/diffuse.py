@@ -19,6 +19,7 @@ class Lambert(Model):
     """Lambertian reflector f_r = albedo / π (its directional albedo is ``albedo``)."""
 
     name = "lambert"
+    LOBES = ("diffuse",)
 
     def _declare(self):
         return (ALBEDO,)
@@ -52,6 +53,7 @@ class OrenNayar(Model):
     """
 
     name = "oren_nayar"
+    LOBES = ("diffuse",)
     OPTIONS = {"variant": ("qualitative", ("qualitative", "fujii"))}
 
     def _declare(self, variant):

@@ -8,7 +8,7 @@ from .._checks import describe
 from ..errors import BRDFKeyError, BRDFTypeError
 from .base import Model
 
-__all__ = ["register", "create", "from_dict", "available"]
+__all__ = ["register", "create", "from_dict", "available", "model_class"]
 
 _REGISTRY: dict[str, type[Model]] = {}
 
@@ -47,15 +47,23 @@ def create(name: str, **params: Any) -> Model:
     BRDFValueError
         A value outside its bounds.
     """
+    return model_class(name)(**params)
+
+
+def model_class(name: str) -> type[Model]:
+    """The class registered as ``name`` (BRDFKeyError, with "did you mean", otherwise)."""
     if not isinstance(name, str):
         raise BRDFTypeError(f"model name must be a string; got {describe(name)}")
     try:
-        cls = _REGISTRY[name]
+        return _REGISTRY[name]
     except KeyError:
+        import difflib
+
+        near = difflib.get_close_matches(name, list(_REGISTRY), n=3, cutoff=0.6)
+        hint = f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
         raise BRDFKeyError(
-            f"unknown model {name!r}; known models are {list(available())}"
+            f"unknown model {name!r}{hint} (known models: {', '.join(available())})"
         ) from None
-    return cls(**params)
 
 
 def from_dict(d: dict[str, Any]) -> Model:

@@ -1,42 +1,27 @@
 """What the renderer can shade, behind one narrow interface.
 
-A *material* is any of
-
-- a model from :mod:`brdf.models` (a single lobe or a sum of lobes):
-  ``eval(wi, wo, wavelength) -> (N,) or (N, L)``;
-- a store table (:mod:`brdf.store`): ``eval(wi, wo, wavelength, x, y)``,
-  possibly with ``x, y`` axes (spatially varying);
-- a :class:`SpatialMaterial`: a model whose parameters come from texture maps.
+A *material* is anything that satisfies the contract of :mod:`brdf.materials`
+(``eval(wi, wo, wavelength, x, y)`` and ``traits``): models and sums, store tables,
+RGL / MERL files (RGB upsampled to spectra), fit results, per-texel maps, and the
+:class:`SpatialMaterial` here (a model whose parameters come from texture maps).
 
 :func:`evaluate` returns f_r (no cosine) with shape (M, L) for M local-frame
-direction pairs and L wavelengths, whatever the material; the renderer never
-asks which one it has beyond this dispatch.
+direction pairs and L wavelengths; it reads the material's traits (spatially
+varying: pass the texture coordinates) and never its type.
 """
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .._checks import as_float_array, describe
-from ..errors import BRDFTypeError, BRDFValueError
+from ..errors import BRDFValueError
+from ..materials import Traits, band_matrix, traits_of
 
-__all__ = ["SpatialMaterial", "band_matrix", "evaluate", "takes_position"]
-
-
-def takes_position(material: Any) -> bool:
-    """Whether ``material.eval`` accepts texture coordinates ``x, y`` (store tables)."""
-    fn = getattr(material, "eval", None)
-    if fn is None:
-        return False
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return False
-    return "x" in params and "y" in params
+__all__ = ["SpatialMaterial", "band_matrix", "evaluate"]
 
 
 def _as_ml(values, m: int, n_wl: int, name: str) -> np.ndarray:
@@ -55,79 +40,14 @@ def evaluate(material: Any, wi: np.ndarray, wo: np.ndarray, wavelengths: np.ndar
     """f_r of ``material`` at local-frame pairs (M, 3) and ``wavelengths`` (L,): (M, L).
 
     ``uv`` (M, 2) are the texture coordinates ``x, y`` of each pair, passed to
-    materials that take them.
+    materials whose traits say they vary over the surface.
     """
     m, n_wl = wi.shape[0], wavelengths.size
     if m == 0:
         return np.zeros((0, n_wl))
-    if isinstance(material, SpatialMaterial):
-        return material.eval_at(wi, wo, wavelengths, uv)
-    if not callable(getattr(material, "eval", None)):
-        raise BRDFTypeError(
-            f"material must be a brdf.models model, a brdf.store table or a SpatialMaterial; "
-            f"got {describe(material)}"
-        )
-    name = type(material).__name__
-    if takes_position(material):
-        return _eval_table(material, wi, wo, wavelengths, uv if _has_xy(material) else None, name)
-    return _as_ml(material.eval(wi, wo, wavelengths), m, n_wl, name)
-
-
-def _has_xy(table) -> bool:
-    names = [getattr(a, "name", a) for a in getattr(table, "axes", ())]
-    return "x" in names or "y" in names
-
-
-def _has_wavelength(table) -> bool:
-    names = [getattr(a, "name", a) for a in getattr(table, "axes", ())]
-    return "wavelength" in names
-
-
-def band_matrix(stored: np.ndarray, wavelengths: np.ndarray) -> np.ndarray:
-    """(S, L) linear-interpolation matrix from stored bands to ``wavelengths``.
-
-    Outside the stored range the end band is used (the store's "clamp" rule).
-    """
-    stored = np.asarray(stored, dtype=float)
-    r = np.zeros((stored.size, wavelengths.size))
-    if stored.size == 1:
-        r[0] = 1.0
-        return r
-    w = np.clip(wavelengths, stored[0], stored[-1])
-    j = np.clip(np.searchsorted(stored, w, side="right") - 1, 0, stored.size - 2)
-    t = (w - stored[j]) / (stored[j + 1] - stored[j])
-    cols = np.arange(wavelengths.size)
-    r[j, cols] += 1.0 - t
-    r[j + 1, cols] += t
-    return r
-
-
-def _to_fr(table, f: np.ndarray, wo: np.ndarray) -> np.ndarray:
-    """Convert a table's stored quantity to f_r (sr^-1, no cosine)."""
-    quantity = getattr(table, "quantity", "brdf")
-    if quantity == "brdf_cos":  # f_r cos θo (Mitsuba's eval)
-        cos_o = wo[:, 2]
-        safe = np.where(cos_o > 0.0, cos_o, 1.0)
-        scale = np.where(cos_o > 0.0, 1.0 / safe, 0.0)
-        return f * (scale[:, None] if f.ndim == 2 else scale)
-    if quantity == "reflectance_factor":
-        return f / np.pi
-    return f
-
-
-def _eval_table(table, wi, wo, wavelengths, uv, name):
-    """A store table at (M, L): one query per pair, every stored band at once, then
-    linear interpolation along wavelength (the table's own multilinear rule)."""
-    m, n_wl = wi.shape[0], wavelengths.size
-    kw = {} if uv is None else {"x": uv[:, 0], "y": uv[:, 1]}
-    f = np.asarray(table.eval(wi, wo, **kw), dtype=float)
-    f = _to_fr(table, f, wo)
-    if not _has_wavelength(table):
-        return _as_ml(f, m, n_wl, name)
-    stored = np.asarray(table.wavelengths, dtype=float)
-    if stored.size == n_wl and np.array_equal(stored, wavelengths):
-        return f
-    return f @ band_matrix(stored, wavelengths)
+    traits = traits_of(material)
+    kw = {"x": uv[:, 0], "y": uv[:, 1]} if traits.spatially_varying else {}
+    return _as_ml(material.eval(wi, wo, wavelengths, **kw), m, n_wl, type(material).__name__)
 
 
 @dataclass
@@ -204,6 +124,24 @@ class SpatialMaterial:
         col = np.floor(np.mod(uv[:, 0], 1.0) * w).astype(np.int64).clip(0, w - 1)
         row = np.floor((1.0 - np.mod(uv[:, 1], 1.0)) * h).astype(np.int64).clip(0, h - 1)
         return row * w + col
+
+    @property
+    def traits(self) -> Traits:
+        from .. import models
+
+        t = models.create(self.model, **self.params).traits
+        spectral = self.map_wavelengths is not None or t.colour == "spectral"
+        return Traits(colour="spectral" if spectral else "grey", spatially_varying=True,
+                      isotropic=t.isotropic, lobes=t.lobes)
+
+    def eval(self, wi, wo, wavelength=None, x=None, y=None) -> np.ndarray:
+        """The material contract: f_r at (wi, wo) and texture coordinates ``x, y``."""
+        if wavelength is None or x is None or y is None:
+            raise BRDFValueError(
+                "a SpatialMaterial needs wavelength (L,) and the texture coordinates x, y")
+        wl = np.atleast_1d(np.asarray(wavelength, dtype=float))
+        uv = np.stack([np.ravel(x), np.ravel(y)], axis=1)
+        return self.eval_at(np.reshape(wi, (-1, 3)), np.reshape(wo, (-1, 3)), wl, uv)
 
     def eval_at(self, wi, wo, wavelengths, uv) -> np.ndarray:
         group = self._texel_group[self.texel(uv)]

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import check_in_range
+from ..materials import as_material
 from .intersect import Hits, to_local
 from .reduce import reduce_material
 from .scene import Scene
@@ -200,9 +201,10 @@ def make_plan(scene: Scene, hits: Hits, wavelengths: np.ndarray, *, observer: st
 
     materials = []
     for k, mat in enumerate(scene.materials()):
+        mat = as_material(mat, f"scene material {k}")
         if prune:
             sel = hits.material == k
-            incident = _incident_range(hits, lights, sel) if hasattr(mat, "axes") else None
+            incident = _incident_range(hits, lights, sel) if hasattr(mat, "narrowed") else None
             mat, notes = reduce_material(mat, kept, incident)
             for note in notes:
                 note.setdefault("material", k)

@@ -7,10 +7,11 @@ of notes (dicts) saying what it left out.  Rules:
   ``ks``, ...) is 0 at every kept wavelength is black: it is replaced by
   :class:`Black` (nothing evaluated);
 - a sum of lobes keeps only its non-zero lobes;
-- a store table is narrowed with ``table.sel`` to the kept wavelengths and to
-  the incident angles the scene's lights reach (a lazily opened HDF5 table then
-  reads only those chunks); an isotropic table (no ``phi_i`` axis, or declared
-  isotropic) is queried in its reduced (θi, θo, φd) form by the table itself.
+- a material with a ``narrowed(wavelengths, incident, iso_tol)`` hook narrows
+  itself: a store table (:class:`brdf.materials.adapters.TableMaterial`) is cut
+  with ``table.sel`` to the kept wavelengths and to the incident angles the
+  scene's lights reach (a lazily opened HDF5 table then reads only those chunks),
+  and an isotropic full table is queried in its reduced (θi, θo, φd) form.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Black", "reduce_material", "is_zero_model", "lobes_of"]
+__all__ = ["Black", "reduce_material", "is_zero_model"]
 
 #: parameter names that multiply a lobe (a lobe with all of them 0 is identically 0)
 SCALE_PARAMS = ("albedo", "kd", "ks", "rho_d", "rho_s", "rho", "scale", "weight", "reflectance")
@@ -28,21 +29,18 @@ SCALE_PARAMS = ("albedo", "kd", "ks", "rho_d", "rho_s", "rho", "scale", "weight"
 class Black:
     """A material that reflects nothing (its every lobe is zero)."""
 
-    def eval(self, wi, wo, wavelength=None):
+    @property
+    def traits(self):
+        from ..materials import Traits
+
+        return Traits(lobes=())
+
+    def eval(self, wi, wo, wavelength=None, x=None, y=None):
         n = np.asarray(wi).reshape(-1, 3).shape[0]
         return np.zeros((n,) if wavelength is None else (n, np.size(wavelength)))
 
     def to_dict(self) -> dict:
         return {"type": "black"}
-
-
-def lobes_of(material: Any) -> list | None:
-    """The lobes of a sum of models, or None when ``material`` is not a sum."""
-    for attr in ("lobes", "terms", "components"):
-        parts = getattr(material, attr, None)
-        if isinstance(parts, (list, tuple)) and len(parts) > 0:
-            return list(parts)
-    return None
 
 
 def is_zero_model(model: Any, wavelengths: np.ndarray) -> bool:
@@ -76,59 +74,13 @@ def _sum_of(lobes: list):
     return total
 
 
-def _table_axes(table) -> dict:
-    return {getattr(a, "name", str(a)): a for a in getattr(table, "axes", ())}
-
-
-def _bracket(values: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
-    """The stored samples that bracket [lo, hi] (so interpolation inside is unchanged)."""
-    i = int(np.clip(np.searchsorted(values, lo, side="right") - 1, 0, values.size - 1))
-    j = int(np.clip(np.searchsorted(values, hi, side="left"), 0, values.size - 1))
-    return float(values[i]), float(values[j])
-
-
-def _narrow_table(table, wavelengths: np.ndarray, incident, iso_tol: float) -> tuple[Any, list]:
-    """``table.sel`` to the kept wavelengths and incident angles; isotropic reduced form."""
-    axes = _table_axes(table)
-    ranges, notes = {}, []
-    if "wavelength" in axes and wavelengths.size:
-        wl = np.asarray(axes["wavelength"].values, dtype=float)
-        lo, hi = _bracket(wl, float(wavelengths.min()), float(wavelengths.max()))
-        if lo > wl[0] or hi < wl[-1]:
-            ranges["wavelength"] = (lo, hi)
-    if "theta_i" in axes and incident is not None:
-        th = np.asarray(axes["theta_i"].values, dtype=float)
-        lo, hi = _bracket(th, *incident)
-        if lo > th[0] or hi < th[-1]:
-            ranges["theta_i"] = (lo, hi)
-    out = table
-    if ranges and hasattr(table, "sel"):
-        out = table.sel(**ranges)
-        after = _table_axes(out)
-        for k, (lo, hi) in ranges.items():
-            unit = "nm" if k == "wavelength" else "rad"
-            notes.append({"what": "store slice", "axis": k,
-                          "kept": f"{len(after[k].values)} of {len(axes[k].values)} samples "
-                                  f"({lo:.6g}-{hi:.6g} {unit})",
-                          "why": "the scene queries only this range"})
-    if "phi_i" in axes and hasattr(out, "reduce"):
-        reduced, rep = out.reduce("isotropic")
-        if rep["max_rel_error"] <= iso_tol:
-            notes.append({"what": "store dimension", "axis": "phi_i",
-                          "kept": f"isotropic form {rep['shape_after']} of {rep['shape_before']}",
-                          "why": f"the table is isotropic (measured max rel. error "
-                                 f"{rep['max_rel_error']:.3g} <= {iso_tol:g})"})
-            out = reduced
-    return out, notes
-
-
 def reduce_material(material: Any, wavelengths: np.ndarray, incident,
                     iso_tol: float = 1e-9) -> tuple[Any, list]:
     """The material to evaluate for this scene and the notes on what was left out.
 
     Parameters
     ----------
-    material : model, sum of models, store table or SpatialMaterial
+    material : any material of :mod:`brdf.materials`
     wavelengths : ndarray (L,)
         The bands the plan keeps (nm).
     incident : (float, float) or None
@@ -138,13 +90,14 @@ def reduce_material(material: Any, wavelengths: np.ndarray, incident,
         A full (θi, φi, θo, φo) table is queried in its isotropic form when the
         store measures the reduction's max relative error at or below this.
     """
-    from .materials import SpatialMaterial, takes_position
+    from ..materials import as_material
+    from ..models.compound import Sum
 
-    if isinstance(material, (Black, SpatialMaterial)):
-        return material, []
-    if takes_position(material) and hasattr(material, "axes"):
-        return _narrow_table(material, wavelengths, incident, iso_tol)
-    lobes = lobes_of(material)
+    material = as_material(material)
+    narrowed = getattr(material, "narrowed", None)
+    if callable(narrowed):
+        return narrowed(wavelengths, incident, iso_tol)
+    lobes = material.components if isinstance(material, Sum) else None
     if lobes is None:
         if is_zero_model(material, wavelengths):
             return Black(), [{"what": "lobe", "lobe": _name(material),

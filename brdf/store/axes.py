@@ -57,7 +57,9 @@ ANGLE_AXES = (
     "phi_d",
 )
 PERIODIC_AXES = ("phi_i", "phi_o", "phi_h", "phi_d")
-AXIS_NAMES = ANGLE_AXES + ("x", "y", "wavelength")
+AXIS_NAMES = ANGLE_AXES + ("x", "y", "wavelength", "channel")
+#: the axes that hold bands of values (never interpolated across by a query): always last
+BAND_AXES = ("wavelength", "channel")
 AXIS_SETS = {
     "full": ("theta_i", "phi_i", "theta_o", "phi_o"),
     "isotropic": ("theta_i", "theta_o", "phi_d"),
@@ -65,7 +67,7 @@ AXIS_SETS = {
     "half_diff_isotropic": ("theta_h", "theta_d", "phi_d"),
 }
 _ANGLE_UNITS = ("rad", "radian", "radians")
-_DEFAULT_UNITS = {"wavelength": "nm", "x": "normalized", "y": "normalized"}
+_DEFAULT_UNITS = {"wavelength": "nm", "x": "normalized", "y": "normalized", "channel": "sRGB"}
 _TWO_PI = geo.TWO_PI
 
 
@@ -87,6 +89,11 @@ class Axis:
     periodic : bool, optional
         Defaults to True for the azimuths phi_i, phi_o, phi_h, phi_d.  Only an
         azimuth may be periodic; a folded (bilateral) phi_d is not.
+    labels : sequence of str, optional
+        Names of the samples of a ``channel`` axis (required there, e.g.
+        ``("R", "G", "B")``); its values are then the indices 0..n-1 and its
+        ``units`` name the RGB colour space of the (linear) values, default
+        ``"sRGB"``.  RGB data are one table with a channel axis, not three tables.
 
     Raises
     ------
@@ -104,10 +111,11 @@ class Axis:
     (True, 'rad', 8)
     """
 
-    __slots__ = ("name", "values", "units", "periodic")
+    __slots__ = ("name", "values", "units", "periodic", "labels")
 
     def __init__(
-        self, name: str, values: Any, units: str | None = None, periodic: bool | None = None
+        self, name: str, values: Any = None, units: str | None = None,
+        periodic: bool | None = None, labels: Any = None,
     ) -> None:
         if not isinstance(name, str):
             raise BRDFTypeError(f"axis name must be a str; got {describe(name)}")
@@ -116,6 +124,11 @@ class Axis:
                 f"unknown axis name {name!r}; expected one of {', '.join(AXIS_NAMES)}"
             )
         label = f"Axis {name!r} values"
+        labels = _channel_labels(name, labels)
+        if name == "channel" and values is None:
+            values = np.arange(len(labels))
+        if values is None:
+            raise BRDFValueError(f"{label} are required (an array of coordinates)")
         arr = np.array(as_float_array(values, label), dtype=np.float64, copy=True)
         arr = np.atleast_1d(arr)
         if arr.size == 0:
@@ -154,7 +167,13 @@ class Axis:
                 )
         elif name == "wavelength" and arr[0] <= 0:
             raise BRDFValueError(f"{label} must be positive (nm); got {float(arr[0])!r}")
+        elif name == "channel" and (arr.size != len(labels)
+                                    or not np.array_equal(arr, np.arange(arr.size))):
+            raise BRDFValueError(
+                f"{label} must be the indices 0..{len(labels) - 1} of its labels {labels}; "
+                f"got {arr.tolist()[:8]}")
         arr.flags.writeable = False
+        self.labels = labels
         self.name = name
         self.values = arr
         self.units = units
@@ -176,6 +195,7 @@ class Axis:
             and self.periodic == other.periodic
             and self.values.shape == other.values.shape
             and bool(np.all(self.values == other.values))
+            and self.labels == other.labels
         )
 
     __hash__ = None  # mutable-looking container; compare by value
@@ -187,6 +207,7 @@ class Axis:
             self.values if values is None else values,
             self.units,
             self.periodic if periodic is None else periodic,
+            self.labels or None,
         )
 
     def to_dict(self) -> dict:
@@ -198,7 +219,24 @@ class Axis:
             "max": float(self.values[-1]),
             "units": self.units,
             "periodic": self.periodic,
+            **({"labels": list(self.labels)} if self.labels else {}),
         }
+
+
+def _channel_labels(name: str, labels: Any) -> tuple[str, ...]:
+    if name != "channel":
+        if labels is not None:
+            raise BRDFValueError(f"Axis {name!r}: only a channel axis has labels; got {labels!r}")
+        return ()
+    if labels is None or isinstance(labels, str):
+        raise BRDFValueError(
+            f"Axis 'channel' needs labels, the channel names (e.g. ('R', 'G', 'B')); "
+            f"got {labels!r}")
+    out = tuple(labels)
+    if not out or not all(isinstance(x, str) and x for x in out) or len(set(out)) != len(out):
+        raise BRDFValueError(
+            f"Axis 'channel' labels must be distinct non-empty strings; got {labels!r}")
+    return out
 
 
 def axis_set_of(names: tuple[str, ...]) -> str:
@@ -221,7 +259,7 @@ def axis_set_of(names: tuple[str, ...]) -> str:
     raise BRDFValueError(
         f"axes {tuple(names)} do not describe a BRDF: the angular axes "
         f"{tuple(sorted(angular))} must be exactly one of the sets {sets} "
-        "(plus optional x, y, wavelength)"
+        "(plus optional x, y and a last wavelength or channel axis)"
     )
 
 

@@ -34,7 +34,7 @@ FORMAT = "brdf-toolkit/store"
 _MIN_CHUNK = 10 * 1024
 _MAX_CHUNK = 1024 * 1024
 _INCIDENT = ("theta_i", "phi_i", "theta_h", "phi_h")
-_SINGLE = ("x", "y", "wavelength")
+_SINGLE = ("x", "y", "wavelength")  # a channel axis stays whole: a query reads every channel
 
 
 def chunk_shape(names: tuple[str, ...], shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:
@@ -129,6 +129,8 @@ def save_table(
                 scale = g.create_dataset(a.name, data=a.values)
                 scale.attrs["units"] = a.units
                 scale.attrs["periodic"] = np.bool_(a.periodic)
+                if a.labels:  # a channel axis: its channel names (units: the RGB space)
+                    scale.attrs["labels"] = json.dumps(list(a.labels))
                 scale.make_scale(a.name)
                 ds.dims[k].attach_scale(scale)
                 ds.dims[k].label = a.name
@@ -235,15 +237,17 @@ def _read(f: h5py.File, label: str) -> Table:
         scale = dim[0]
         name = dim.label or scale.name.rsplit("/", 1)[-1]
         try:
+            labels = json.loads(scale.attrs["labels"]) if "labels" in scale.attrs else None
             axes.append(
                 Axis(
                     name,
                     scale[()],
                     _attr_str(scale, "units", f"axis {name!r}"),
                     periodic=bool(scale.attrs.get("periodic", False)),
+                    labels=labels,
                 )
             )
-        except BRDFValueError as exc:
+        except (BRDFValueError, ValueError, TypeError) as exc:
             raise BRDFFormatError(f"file {label}: axis {name!r} is invalid: {exc}") from exc
     sym = f.get("symmetry")
     symmetry = (

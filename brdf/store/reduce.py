@@ -56,8 +56,8 @@ _BLOCK = 1 << 16
 
 
 def _point_axes(table: Table) -> tuple[Axis, ...]:
-    """The axes other than a trailing wavelength axis (its bands are channels)."""
-    return table.axes[:-1] if table.names[-1] == "wavelength" else table.axes
+    """The axes other than a trailing wavelength or channel axis (its bands are channels)."""
+    return table.axes[:-1] if table.names[-1] in ("wavelength", "channel") else table.axes
 
 
 def _map_coords(c: dict, src: Table, dst: Table) -> dict:
@@ -141,8 +141,9 @@ def _spatially_uniform(t: Table) -> Table:
 
 
 def _grey(t: Table) -> Table:
-    if "wavelength" not in t.names:
-        raise BRDFValueError("reduce('grey') needs a wavelength axis; the table is already grey")
+    if t.names[-1] not in ("wavelength", "channel"):
+        raise BRDFValueError(
+            "reduce('grey') needs a wavelength or channel axis; the table is already grey")
     return _new(t, t.axes[:-1], np.mean(np.asarray(t.values, dtype=np.float64), axis=-1))
 
 
@@ -242,7 +243,7 @@ def _applicable(t: Table, kind: str) -> str | None:
     if kind == "spatially_uniform" and s["spatially_uniform"]:
         return "no x or y axis"
     if kind == "grey" and s["grey"]:
-        return "no wavelength axis"
+        return "no wavelength or channel axis"
     if kind == "isotropic" and s["isotropic"]:
         return "already isotropic"
     if kind == "isotropic" and any(

@@ -11,7 +11,7 @@ import numpy as np
 from .. import __version__
 from .._checks import as_directions, as_float_array, describe
 from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
-from .axes import Axis, axis_set_of, directions_to_coords
+from .axes import BAND_AXES, Axis, axis_set_of, directions_to_coords
 from .interp import axis_weights, gather, interpolate
 
 __all__ = ["Table", "QUANTITIES", "SYMMETRIES", "check_axes"]
@@ -140,8 +140,35 @@ class Table:
             "bilateral": self._sym["bilateral"],
             "reciprocal": self._sym["reciprocal"],
             "spatially_uniform": "x" not in names and "y" not in names,
-            "grey": "wavelength" not in names,
+            "grey": "wavelength" not in names and "channel" not in names,
         }
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The channel names of an RGB table (its ``channel`` axis labels), else ()."""
+        return self.axis("channel").labels if "channel" in self.names else ()
+
+    @property
+    def colour_space(self) -> str | None:
+        """The RGB colour space of a channel table's values (linear), else None."""
+        return self.axis("channel").units if "channel" in self.names else None
+
+    @property
+    def traits(self):
+        """The material flags (:class:`brdf.materials.Traits`) of this table."""
+        from ..materials.traits import Traits
+
+        names = self.names
+        if "channel" in names:
+            colour = dict(colour="rgb", channels=self.channels, colour_space=self.colour_space)
+        elif "wavelength" in names:
+            colour = dict(colour="spectral",
+                          wavelengths=tuple(float(v) for v in self.wavelengths))
+        else:
+            colour = dict(colour="grey")
+        return Traits(**colour, spatially_varying="x" in names or "y" in names,
+                      isotropic=self.axis_set in _ISOTROPIC_SETS,
+                      lobes=("diffuse", "glossy"))
 
     @property
     def wavelengths(self) -> np.ndarray | None:
@@ -229,6 +256,11 @@ class Table:
         wo = np.broadcast_to(wo, lead + (3,)).reshape(-1, 3)
         n = wi.shape[0]
         coords = directions_to_coords(self.axis_set, wi, wo, self._sym["bilateral"])
+        if wavelength is not None and "channel" in self.names:
+            raise BRDFValueError(
+                f"wavelength must be None for an RGB table (channels {self.channels}); "
+                f"got {describe(wavelength)}: brdf.materials.as_material(table) upsamples "
+                "RGB to spectra")
         for name, value in (("wavelength", wavelength), ("x", x), ("y", y)):
             if value is None:
                 if name in ("x", "y") and name in self.names:
@@ -247,7 +279,7 @@ class Table:
                 ) from exc
             coords[name] = arr
         if n == 0:
-            tail = (len(self.axis("wavelength")),) if self._channels(coords) else ()
+            tail = (len(self._axes[-1]),) if self._channels(coords) else ()
             return np.zeros(lead + tail)
         out = self._eval_coords(coords, bounds)
         below = (wi[:, 2] <= 0.0) | (wo[:, 2] <= 0.0)
@@ -257,7 +289,8 @@ class Table:
         return out.reshape(lead)
 
     def _channels(self, coords: dict) -> bool:
-        return "wavelength" in self.names and "wavelength" not in coords
+        last = self.names[-1]
+        return last == "channel" or (last == "wavelength" and "wavelength" not in coords)
 
     def _eval_coords(self, coords: dict[str, np.ndarray], bounds: str = "clamp") -> np.ndarray:
         """Interpolate at axis coordinates (dict name -> (N,)); returns (N, channels)."""
@@ -410,8 +443,11 @@ def check_axes(axes: Sequence[Axis], symmetry: dict | None = None):
             raise BRDFTypeError(f"axes must hold Axis objects; got {describe(a)}")
     names = tuple(a.name for a in axes)
     axis_set = axis_set_of(names)
-    if "wavelength" in names and names[-1] != "wavelength":
-        raise BRDFValueError(f"the wavelength axis must be the last axis; got axes {names}")
+    bands = [n for n in names if n in BAND_AXES]
+    if len(bands) > 1:
+        raise BRDFValueError(f"a table has at most one wavelength or channel axis; got {names}")
+    if bands and names[-1] != bands[0]:
+        raise BRDFValueError(f"the {bands[0]} axis must be the last axis; got axes {names}")
     sym = {"bilateral": False, "reciprocal": False}
     if symmetry is not None:
         if not isinstance(symmetry, dict):

@@ -1,0 +1,129 @@
+"""``brdf.materials.load(spec)``: every kind of material from one argument.
+
+The one grammar of every command (``generate``, ``fit``, ``sample``, ``render``,
+``convert``, ``info``, ``plot``) and of the API.  ``spec`` is
+
+- a model spec: text ``lambert:albedo=0.5+ggx:alpha=0.1``, JSON text, a ``.json`` file or
+  a dict (:mod:`brdf.materials.spec`);
+- a file, recognised by its content (:func:`brdf.io.detect_format`): a store table
+  (spectral, grey or RGB with a channel axis), a fit-result file (``fit.h5``; a file
+  holding several fits names one as ``fit.h5#lambert+ggx``), per-texel maps, an RGL
+  ``.bsdf`` (RGB or spectral), a MERL ``.binary``;
+- an object that already satisfies the contract (returned as it is), a store table, a
+  fit result.
+
+Measurement datasets and goniometer scans are *data*, not materials: they are refused
+with the command that turns them into one (fit a model).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from ..errors import BRDFFileNotFoundError, BRDFTypeError, BRDFValueError
+from .traits import Traits
+
+__all__ = ["load", "as_material", "FILE_SUFFIXES"]
+
+#: suffixes that make a spec a file name (so a missing file is reported as such)
+FILE_SUFFIXES = (".h5", ".hdf5", ".bsdf", ".binary", ".txt", ".csv", ".json")
+
+
+def as_material(obj: Any, what: str = "material"):
+    """An object satisfying the material contract, from a material-like ``obj``."""
+    if isinstance(getattr(obj, "traits", None), Traits) and callable(getattr(obj, "eval", None)):
+        if _is_table(obj):
+            from .adapters import TableMaterial
+
+            return TableMaterial(obj)
+        return obj
+    material = getattr(obj, "material", None)  # a FitResult
+    if material is not None and isinstance(getattr(material, "traits", None), Traits):
+        return material
+    if isinstance(obj, (str, os.PathLike, dict)):
+        return load(obj, what=what)
+    raise BRDFTypeError(
+        f"{what} must be a material (a model, a store table, a fit result, a measured "
+        f"material) or a spec naming one; got {type(obj).__name__}")
+
+
+def _is_table(obj) -> bool:
+    from ..store import Table
+
+    return isinstance(obj, Table)
+
+
+def load(spec: Any, *, what: str = "material"):
+    """The material ``spec`` names (see the module docstring).
+
+    Parameters
+    ----------
+    spec : str, os.PathLike, dict or material
+    what : str
+        How error messages name the argument (a CLI flag such as ``"--material"``).
+
+    Returns
+    -------
+    object satisfying the material contract
+        ``eval(wi, wo, wavelength=None, x=None, y=None)`` -> f_r (sr^-1, no cosine),
+        wavelength (or channel) last, and ``traits`` (:class:`brdf.materials.Traits`).
+
+    Raises
+    ------
+    BRDFFileNotFoundError, BRDFFormatError, BRDFValueError, BRDFKeyError
+
+    Examples
+    --------
+    >>> m = load("lambert:albedo=0.5")
+    >>> m.traits.colour, round(float(m.eval([0, 0, 1.0], [0, 0, 1.0])[()]), 6)
+    ('grey', 0.159155)
+    """
+    if not isinstance(spec, (str, os.PathLike, dict)):
+        return as_material(spec, what)
+    if isinstance(spec, (str, os.PathLike)):
+        text = str(spec)
+        path, _, group = text.partition("#")
+        if os.path.isfile(path) and not path.lower().endswith(".json"):
+            return _load_file(Path(path), group or None, what)
+        if Path(path).suffix.lower() in FILE_SUFFIXES and Path(path).suffix.lower() != ".json":
+            raise BRDFFileNotFoundError(f"{what}: no such file {path!r}")
+    from .spec import parse_model
+
+    return parse_model(spec, what)
+
+
+def _load_file(path: Path, group: str | None, what: str):
+    from .. import io
+
+    kind = io.detect_format(path)
+    if group is not None and kind != "fit":
+        raise BRDFValueError(
+            f"{what}: '#{group}' names a fit in a fit-result file; {path.name} is a {kind} file")
+    if kind == "rgl":
+        from ..io.rgl import read_rgl
+
+        return read_rgl(path)
+    if kind == "merl":
+        from ..io.merl import read_merl
+
+        return read_merl(path)
+    if kind == "store":
+        from ..store import open as open_table
+        from .adapters import TableMaterial
+
+        return TableMaterial(open_table(path), name=path.name)
+    if kind == "fit":
+        from ..fit.result import load_result
+
+        return load_result(path, group).material
+    if kind == "maps":
+        from ..fit.maps import load_maps
+        from .maps import MapsMaterial
+
+        return MapsMaterial(load_maps(path))
+    raise BRDFValueError(
+        f"{what}: {path.name} is a {'goniometer scan' if kind == 'scan' else 'measurement dataset'}"
+        " (data, not a material): fit a model to it first, e.g. "
+        f"`brdf fit {path.name} --model lambert+ggx -o fit.h5`, and use fit.h5")

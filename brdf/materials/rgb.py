@@ -1,0 +1,116 @@
+"""RGB values as colour: upsampling linear RGB f_r to spectra, and RGB materials.
+
+RGB data (RGL ``*_rgb.bsdf``, MERL ``.binary``, RGB store tables, fits to them) are values
+per channel of a linear RGB space, not three grey materials.  To shade them under a
+spectral light they are upsampled with **Mallett & Yuksel 2019** (colour-science's
+``colour.recovery`` basis ``MSDS_BASIS_FUNCTIONS_sRGB_MALLETT2019``): three basis spectra
+b_R, b_G, b_B with b_R + b_G + b_B = 1 and sRGB colour (under D65) equal to the primaries,
+so
+
+    f_r(λ) = R b_R(λ) + G b_G(λ) + B b_B(λ).
+
+The map is *linear*: it applies to f_r values of any magnitude (a glossy peak of 1e3
+sr^-1), to negative, out-of-gamut values (the RGL files hold some), and it commutes with
+every linear step of the renderer (sums of lobes, lights, interpolation).  Under D65 the
+upsampled material renders to its own RGB values (to ~2e-4 relative at 1 nm, measured in
+tests/unit/test_materials_rgb.py); under other lights it shows the metamerism this choice
+of spectra implies.  Other RGB spaces are converted to linear sRGB first (a 3 x 3 matrix,
+colour-science's ``RGB_to_RGB`` without chromatic adaptation: both are D65 spaces, or
+Bradford adaptation where the whites differ).
+
+References
+----------
+Mallett, I., Yuksel, C. (2019). Spectral Primary Decomposition for Rendering with sRGB
+Reflectance. Eurographics Symposium on Rendering. doi:10.2312/sr.20191216
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from .._checks import as_float_array
+from ..errors import BRDFValueError
+
+__all__ = ["CHANNELS", "DEFAULT_SPACE", "UPSAMPLING", "CHANNEL_WAVELENGTHS", "basis",
+           "rgb_to_spectral", "check_space"]
+
+CHANNELS = ("R", "G", "B")
+#: the RGB space RGB files are taken in unless they say otherwise (linear values)
+DEFAULT_SPACE = "sRGB"
+UPSAMPLING = "Mallett 2019"
+#: centroids (nm) of the Mallett 2019 basis spectra: the nominal wavelength of each channel
+#: where an RGB fit evaluates a model per channel (only the count matters to per-channel
+#: parameters; the values keep a spectral parameter's meaning roughly right)
+CHANNEL_WAVELENGTHS = (640.6, 575.6, 522.1)
+
+
+def check_space(colour_space: str) -> str:
+    """A known ``colour.RGB_COLOURSPACES`` name, or one clear error."""
+    import colour
+
+    if not isinstance(colour_space, str) or colour_space not in colour.RGB_COLOURSPACES:
+        import difflib
+
+        near = difflib.get_close_matches(str(colour_space), list(colour.RGB_COLOURSPACES), 3)
+        raise BRDFValueError(
+            f"colour_space must be an RGB colour space known to colour-science (e.g. 'sRGB'); "
+            f"got {colour_space!r}" + (f"; did you mean {near}?" if near else "")
+        )
+    return colour_space
+
+
+@lru_cache(maxsize=8)
+def _to_srgb(colour_space: str) -> np.ndarray:
+    """3 x 3 matrix from linear ``colour_space`` RGB to linear sRGB."""
+    import colour
+
+    if colour_space == "sRGB":
+        return np.eye(3)
+    src = colour.RGB_COLOURSPACES[colour_space]
+    dst = colour.RGB_COLOURSPACES["sRGB"]
+    return np.asarray(colour.matrix_RGB_to_RGB(src, dst), dtype=float)
+
+
+def basis(wavelengths, colour_space: str = DEFAULT_SPACE) -> np.ndarray:
+    """(3, L) spectra whose combination ``rgb @ basis`` is the upsampled spectrum.
+
+    Parameters
+    ----------
+    wavelengths : array_like, shape (L,)
+        nm.  Outside the basis' 380-780 nm the end values are kept (there the CIE
+        observers see nothing).
+    colour_space : str
+        The linear RGB space of the values to upsample.
+
+    Examples
+    --------
+    >>> b = basis([450.0, 550.0, 650.0])
+    >>> b.shape, bool(np.allclose(b.sum(axis=0), 1.0, atol=1e-6))
+    ((3, 3), True)
+    """
+    import colour
+
+    check_space(colour_space)
+    wl = as_float_array(wavelengths, "wavelength").reshape(-1)
+    msds = colour.recovery.MSDS_BASIS_FUNCTIONS_sRGB_MALLETT2019
+    grid = np.asarray(msds.wavelengths, dtype=float)
+    vals = np.asarray(msds.values, dtype=float)  # (K, 3)
+    b = np.stack([np.interp(wl, grid, vals[:, k]) for k in range(3)])  # (3, L) sRGB basis
+    return _to_srgb(colour_space).T @ b
+
+
+def rgb_to_spectral(rgb, wavelengths, colour_space: str = DEFAULT_SPACE) -> np.ndarray:
+    """Upsample linear RGB values (..., 3) to spectra (..., L) (Mallett & Yuksel 2019).
+
+    Examples
+    --------
+    >>> s = rgb_to_spectral([[0.5, 0.5, 0.5]], [400.0, 500.0, 600.0, 700.0])
+    >>> bool(np.allclose(s, 0.5, atol=1e-6))
+    True
+    """
+    rgb = as_float_array(rgb, "rgb", finite=False)
+    if rgb.shape[-1:] != (3,):
+        raise BRDFValueError(f"rgb must have 3 channels on its last axis; got shape {rgb.shape}")
+    return rgb @ basis(wavelengths, colour_space)
