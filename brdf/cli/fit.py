@@ -2,7 +2,8 @@
 
 Fits one model (or every available one) to a measurement dataset, a store table
 or a measured material file read by :mod:`brdf.io` (sampled at ``--samples``
-random pairs, RGB channel ``--channel``) and prints one summary line per model,
+random pairs; RGB data are fitted on every channel at once unless ``--channel``
+picks one) and prints one summary line per model,
 or JSON (one object; a list with ``--all``).  Exit code 0, 1 for a user error,
 3 when a fit did not converge or failed.  ``-o`` stores the results in HDF5 (one
 group per model); ``--plot`` writes the error-vs-run-time PNG of a comparison.
@@ -19,7 +20,7 @@ HELP = "fit analytic models to a measured BRDF; report error against run time"
 
 _JSON_KEYS = ("model", "params", "stderr", "metrics", "fit_seconds", "eval_ns_per_sample",
               "converged", "message", "loss", "aic", "bic", "rmse", "rel_error", "n_params",
-              "n_evaluations", "fixed", "model_dict")
+              "n_evaluations", "fixed", "model_dict", "fresnel", "channels", "colour_space")
 
 
 _DIFFUSE = ("lambert", "oren_nayar")
@@ -48,11 +49,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from ..fit.losses import LOSSES
 
     parser.add_argument("data", metavar="DATA",
-                        help="measurement dataset (.h5 from brdf generate) or store table")
+                        help="measurement dataset (.h5 from brdf generate), store table (spectral "
+                             "or RGB), RGL .bsdf, MERL .binary or goniometer scan")
     which = parser.add_mutually_exclusive_group(required=True)
-    which.add_argument("--model", action="append", metavar="NAME",
-                       help="model name, a sum such as lambert+ggx, or a JSON dict "
-                            "'{\"type\": \"ggx\", \"fresnel\": \"schlick\"}' (repeatable)")
+    which.add_argument("--model", action="append", metavar="SPEC",
+                       help="model spec: lambert+ggx, ggx:fresnel=schlick, "
+                            "lambert+ggx:alpha=0.1, JSON, a .json file or a fit result "
+                            "(its model seeds the fit); a microfacet lobe beside a diffuse "
+                            "one is a dielectric coat, alone a conductor (repeatable)")
     which.add_argument("--all", action="store_true",
                        help="fit every model of brdf.models.available() and lambert + each "
                             "glossy one")
@@ -66,8 +70,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="spectral parameters per band (default) or shared by all bands")
     parser.add_argument("--nan-policy", choices=("raise", "omit"), default="raise")
     parser.add_argument("--channel", choices=("R", "G", "B"), default=None,
-                        help="RGB measured files (RGL .bsdf, MERL .binary): the channel to "
-                             "fit (default G)")
+                        help="RGB data: fit this channel only (default: all three at once, "
+                             "shared lobe shape, per-channel albedo and Fresnel)")
     parser.add_argument("--samples", type=int, default=4000,
                         help="measured material files: random direction pairs drawn from "
                              "the material (uniform, theta <= 80 deg, seed 0; default 4000)")
@@ -83,29 +87,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _model_arg(text: str):
-    t = text.strip()
-    return json.loads(t) if t.startswith("{") else t
+    from ..materials import model_of
+
+    return model_of(text, what="--model")
 
 
 def _data(args: argparse.Namespace):
-    """The DATA argument: a dataset/table path, or samples drawn from a measured material."""
-    try:
-        from .. import io
-        from ..io.resample import random_samples
-    except ImportError:  # the readers are optional for fitting
-        return args.data
-    try:
-        kind = io.detect_format(args.data)
-    except Exception:  # noqa: BLE001 - brdf.fit reports a missing/unknown file itself
-        return args.data
-    if kind not in ("rgl", "merl", "scan"):
-        return args.data
-    material = io.load(args.data)
-    if kind == "scan":
-        return material
-    rgb = getattr(material, "wavelengths", None) is None
-    channel = (args.channel or "G") if rgb else None
-    return random_samples(material, args.samples, seed=0, channel=channel)
+    """The DATA argument as fit data (RGB materials: all channels, or ``--channel``)."""
+    from ..fit import as_fit_data
+
+    if args.channel is None:
+        return as_fit_data(args.data, nan_policy=args.nan_policy, n_samples=args.samples)
+    from ..io.resample import random_samples
+    from ..materials import load
+
+    material = load(args.data, what="DATA")
+    if not material.traits.is_rgb:
+        from ..errors import BRDFValueError
+
+        raise BRDFValueError(f"--channel applies to RGB data; {args.data} is "
+                             f"{material.traits.colour}")
+    return as_fit_data(random_samples(material, args.samples, seed=0, channel=args.channel),
+                       nan_policy=args.nan_policy)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -158,7 +161,10 @@ def run(args: argparse.Namespace) -> int:
             print(summary)
     else:
         r = results[0]
-        summary = (f"{r.model_name}: rmse {r.rmse:.4g} sr^-1, rel. error "
+        fres = ", ".join(f"{k} {v}" for k, v in r.fresnel.items())
+        bands = f" ({len(r.channels)} channels)" if r.channels else ""
+        summary = (f"{r.model_name}{bands}{' [' + fres + ']' if fres else ''}: "
+                   f"rmse {r.rmse:.4g} sr^-1, rel. error "
                    f"{r.metrics['rel_error_mean']:.3g}, BIC {r.bic:.6g}, "
                    f"fit {r.fit_seconds:.3f} s, "
                    f"eval {r.eval_ns_per_sample:.1f} ns/sample, "

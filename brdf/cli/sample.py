@@ -18,9 +18,14 @@ HELP = "sample the posterior of a model's parameters with emcee (converged, or s
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("data", metavar="DATA", help="measurement dataset or store table")
-    parser.add_argument("--model", required=True, metavar="NAME",
-                        help="model name or a sum such as lambert+ggx")
+    parser.add_argument("data", metavar="DATA",
+                        help="measurement dataset, store table (spectral or RGB), RGL .bsdf, "
+                             "MERL .binary or scan: the same DATA as brdf fit")
+    parser.add_argument("--model", required=True, metavar="SPEC",
+                        help="model spec as for brdf fit (lambert+ggx, JSON, ...) or a fit "
+                             "result fit.h5[#NAME], whose fitted model seeds the chains")
+    parser.add_argument("--samples", type=int, default=4000,
+                        help="measured material files: random direction pairs drawn (4000)")
     parser.add_argument("--fix", action="append", metavar="NAME=VALUE",
                         help="hold a parameter fixed (repeatable)")
     parser.add_argument("--walkers", type=int, default=32, help="walkers per ensemble (32)")
@@ -31,7 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nu", type=float, default=4.0, help="Student-t degrees of freedom")
     parser.add_argument("--discrepancy", action="store_true",
                         help="also sample a fractional model-discrepancy term")
-    parser.add_argument("--spectral", choices=("per_band", "shared"), default="shared")
+    parser.add_argument("--spectral", choices=("per_band", "shared"), default="per_band",
+                        help="spectral parameters per band or channel (default, as brdf fit) "
+                             "or shared by all bands")
     parser.add_argument("--light", metavar="NAME",
                         help="carry the posterior to colour under this light (e.g. D65, FL11)")
     parser.add_argument("-o", "--output", metavar="FILE", help="HDF5 file of the chains")
@@ -45,11 +52,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..fit import as_fit_data
     from ..fit.mcmc import sample
+    from ..materials import model_of
     from .fit import _pairs
 
     post = sample(
-        args.model, args.data, fixed=_pairs(args.fix, "--fix") or None,
+        model_of(args.model, what="--model"), as_fit_data(args.data, n_samples=args.samples),
+        fixed=_pairs(args.fix, "--fix") or None,
         n_walkers=args.walkers, n_ensembles=args.ensembles, max_steps=args.max_steps,
         likelihood=args.likelihood, nu=args.nu, discrepancy=args.discrepancy,
         spectral=args.spectral, light=args.light, backend=args.output, run=args.run,

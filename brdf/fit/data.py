@@ -9,8 +9,17 @@
 - a store table (:class:`brdf.store.Table`): its grid is sampled at every node
   (angles ``theta_i, phi_i, theta_o, phi_o`` or the isotropic
   ``theta_i, theta_o, phi_d``; a ``wavelength`` axis becomes the spectral axis);
-- a path (``str`` / ``os.PathLike``): opened with :func:`brdf.measure.open`,
-  or :func:`brdf.store.open` when that fails.
+- a material (anything with :class:`brdf.materials.Traits`: an RGL or MERL file, a
+  model): sampled at ``n_samples`` random direction pairs
+  (:func:`brdf.io.resample.random_samples`);
+- a path (``str`` / ``os.PathLike``), recognised by :func:`brdf.io.detect_format`:
+  a measurement dataset, a store table, a goniometer scan, an RGL or MERL file.
+
+RGB data (an RGB material, a table with a channel axis, a dict with ``channels``) are
+fitted on every channel at once: the channel axis plays the band axis (per-channel
+albedo, f0 or eta, k; a shared lobe shape), ``FitData.channels`` names the channels and
+``FitData.wavelengths`` holds their nominal wavelengths
+(:data:`brdf.materials.rgb.CHANNEL_WAVELENGTHS`).
 
 Values are f_r in sr^-1 (no cosine), wavelength last, as everywhere in the toolkit.
 """
@@ -76,6 +85,10 @@ class FitData:
         The file the data came from (a result is stored beside it).
     provenance : dict
         Whatever the source recorded (ground truth of a synthetic campaign, ...).
+    channels : tuple of str
+        RGB data: the channel names of the last axis of ``values`` (else empty).
+    colour_space : str or None
+        RGB data: the linear RGB space of the values.
     """
 
     wi: np.ndarray
@@ -86,6 +99,8 @@ class FitData:
     mask: np.ndarray
     path: Path | None = None
     provenance: dict = field(default_factory=dict)
+    channels: tuple = ()
+    colour_space: str | None = None
 
     @property
     def n_samples(self) -> int:
@@ -113,7 +128,7 @@ class FitData:
         return FitData(
             self.wi[index], self.wo[index], self.wavelengths, self.values[index],
             None if self.sigma is None else self.sigma[index], self.mask[index],
-            self.path, self.provenance,
+            self.path, self.provenance, self.channels, self.colour_space,
         )
 
 
@@ -123,35 +138,31 @@ def _get(source: Any, key: str, default: Any = None) -> Any:
     return getattr(source, key, default)
 
 
-def _open_path(path: Path) -> Any:
+def _open_path(path: Path, n_samples: int) -> Any:
+    """The data a file holds, the file recognised by its content (one detector)."""
+    from .. import io
+
     if not path.exists():
         raise BRDFFileNotFoundError(f"data file {str(path)!r} does not exist")
-    errors = []
-    try:
-        from .. import measure  # type: ignore[attr-defined]
+    kind = io.detect_format(path)
+    if kind in ("fit", "maps"):
+        raise BRDFValueError(
+            f"data {path.name} is a {'fit-result' if kind == 'fit' else 'texel-maps'} file, "
+            "not data: fit a measurement dataset, a store table or a measured material file")
+    obj = io.load(path, format=kind)
+    return _material_samples(obj, n_samples) if kind in ("rgl", "merl") else obj
 
-        ds = measure.open(path)
-        return ds
-    except ImportError as exc:
-        errors.append(f"brdf.measure unavailable ({exc})")
-    except Exception as exc:  # noqa: BLE001 - try the next reader, report both
-        errors.append(f"brdf.measure.open: {exc}")
-    try:
-        from .. import store  # type: ignore[attr-defined]
 
-        return store.open(path)
-    except ImportError as exc:
-        errors.append(f"brdf.store unavailable ({exc})")
-    except Exception as exc:  # noqa: BLE001
-        errors.append(f"brdf.store.open: {exc}")
-    raise BRDFValueError(
-        f"data {str(path)!r} is neither a measurement dataset nor a store table: "
-        + "; ".join(errors)
-    )
+def _material_samples(material: Any, n_samples: int) -> dict:
+    from ..io.resample import random_samples
+
+    return random_samples(material, n_samples, seed=0)
 
 
 def _is_table(source: Any) -> bool:
-    return hasattr(source, "axes") and hasattr(source, "axis_set") and not hasattr(source, "wi")
+    from ..store import Table
+
+    return isinstance(source, Table)
 
 
 def _table_samples(table: Any) -> dict:
@@ -172,9 +183,10 @@ def _table_samples(table: Any) -> dict:
             "table.sel(x=..., y=...) first"
         )
     values = np.asarray(table.values, dtype=float)
-    spectral = "wavelength" in names
-    if spectral:  # the store keeps wavelength last
-        wl = np.asarray(axes[-1].values, dtype=float)
+    channels = tuple(table.channels)
+    spectral = "wavelength" in names or bool(channels)
+    if spectral:  # the store keeps the band axis last
+        wl = None if channels else np.asarray(axes[-1].values, dtype=float)
         ang = axes[:-1]
     else:
         wl, ang = None, axes
@@ -188,10 +200,11 @@ def _table_samples(table: Any) -> dict:
     keep = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     return {"wi": wi[keep], "wo": wo[keep], "wavelengths": wl, "values": vals[keep],
             "sigma": None, "quantity": str(getattr(table, "quantity", "brdf") or "brdf"),
-            "provenance": dict(getattr(table, "provenance", None) or {})}
+            "provenance": dict(getattr(table, "provenance", None) or {}),
+            "channels": channels, "colour_space": table.colour_space}
 
 
-def as_fit_data(data: Any, *, nan_policy: str = "raise") -> FitData:
+def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) -> FitData:
     """Validate ``data`` (dataset, dict, store table or path) into :class:`FitData`.
 
     Parameters
@@ -201,6 +214,8 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise") -> FitData:
     nan_policy : {"raise", "omit"}
         ``"raise"`` (default): a NaN/Inf value or sigma is an error;
         ``"omit"``: such entries are left out of the fit (the mask records which).
+    n_samples : int
+        Random direction pairs drawn from a material (RGL, MERL, a model).
 
     Returns
     -------
@@ -227,7 +242,9 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise") -> FitData:
     path = None
     if isinstance(data, (str, os.PathLike)):
         path = Path(data)
-        data = _open_path(path)
+        data = _open_path(path, n_samples)
+    elif _is_material(data):
+        data = _material_samples(data, n_samples)
     if _is_table(data):
         src = _table_samples(data)
     else:
@@ -238,6 +255,8 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise") -> FitData:
                 f"got {describe(data)}"
             )
         src = {k: _get(data, k) for k in ("wi", "wo", "wavelengths", "values", "sigma", "flags")}
+        src["channels"] = tuple(_get(data, "channels", None) or ())
+        src["colour_space"] = _get(data, "colour_space", None)
         src["quantity"] = _get(data, "quantity", "brdf") or "brdf"
         src["provenance"] = dict(_get(data, "provenance", None) or {})
         p = _get(data, "path", None)
@@ -253,6 +272,19 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise") -> FitData:
     if wo.shape[0] != n:
         raise BRDFValueError(f"data wi and wo must have the same length; got {n} and {wo.shape[0]}")
     wl = src["wavelengths"]
+    channels = tuple(src.get("channels") or ())
+    colour_space = src.get("colour_space")
+    if channels:
+        from ..materials.rgb import CHANNEL_WAVELENGTHS, DEFAULT_SPACE, check_space
+
+        colour_space = check_space(colour_space or DEFAULT_SPACE)
+        if wl is not None:
+            raise BRDFValueError("data give both wavelengths and RGB channels; give one")
+        if len(channels) != 3 or values.ndim != 2 or values.shape[1] != 3:
+            raise BRDFValueError(
+                f"RGB data need values of shape (N, 3) for channels {channels}; got "
+                f"{values.shape}")
+        wl = np.asarray(CHANNEL_WAVELENGTHS, dtype=float)
     if wl is not None:
         wl = np.atleast_1d(as_float_array(wl, "data wavelengths"))
         if wl.ndim != 1 or np.any(wl <= 0):
@@ -308,4 +340,12 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise") -> FitData:
     values = np.where(mask, values, 0.0)
     if sigma is not None:
         sigma = np.where(mask, sigma, 1.0)
-    return FitData(wi, wo, wl, values, sigma, mask, path, src["provenance"])
+    return FitData(wi, wo, wl, values, sigma, mask, path, src["provenance"], channels,
+                   colour_space if channels else None)
+
+
+def _is_material(data: Any) -> bool:
+    from ..materials import Traits
+
+    return isinstance(getattr(data, "traits", None), Traits) and not _is_table(data) \
+        and not hasattr(data, "wi")

@@ -127,9 +127,13 @@ class Layout:
         differs from the data's wavelengths; nothing left to fit.
     """
 
-    def __init__(self, model, wavelengths, *, fixed=None, spectral="per_band", initial=None):
+    def __init__(self, model, wavelengths, *, fixed=None, spectral="per_band", initial=None,
+                 band_labels=None):
         self.model = model
         self.wavelengths = wavelengths
+        #: how labels name the bands: RGB channel names, or None for "<wavelength>nm"
+        self.band_labels = None if band_labels is None or not len(band_labels) else \
+            tuple(band_labels)
         decls = declarations(model)
         self.decls = {d.name: d for d in decls}
         known = list(self.decls)
@@ -210,11 +214,14 @@ class Layout:
     # -------------------------------------------------------------- labels
     @property
     def labels(self) -> list[str]:
-        """One label per free entry: ``name`` or ``name[550nm]`` for per-band values."""
+        """One label per free entry: ``name``, ``name[550nm]`` for per-band values,
+        ``name[R]`` for per-channel values of RGB data."""
         out = []
+        bands = self.band_labels or [f"{w:g}nm" for w in (self.wavelengths if
+                                                          self.wavelengths is not None else [])]
         for e in self.entries:
             if e.name in self.band_names:
-                out.extend(f"{e.name}[{w:g}nm]" for w in self.wavelengths)
+                out.extend(f"{e.name}[{b}]" for b in bands)
             else:
                 out.append(e.name)
         return out

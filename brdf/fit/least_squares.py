@@ -9,6 +9,7 @@ never by clipping), with the grouped finite-difference Jacobian of
 from __future__ import annotations
 
 import time
+import os
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -34,27 +35,20 @@ SPARSE_BANDS = 6  # per-band fits with at least this many bands use the sparse J
 
 
 def resolve_model(model_or_name: Any):
-    """A model object from a name (``"ggx"``, ``"lambert+ggx"``), a dict or a model.
+    """A model object from a spec (``"ggx"``, ``"lambert+ggx:alpha=0.1"``, JSON), a dict or
+    a model: :func:`brdf.materials.parse_model`, the grammar every command shares (a
+    microfacet lobe beside a diffuse one defaults to a dielectric coat).
 
     Raises
     ------
     BRDFTypeError
         Anything that is neither a name, a ``{"type": ...}`` dict nor a model.
     """
-    if isinstance(model_or_name, str):
-        from .. import models
+    if isinstance(model_or_name, str | os.PathLike | Mapping) or hasattr(model_or_name, "layout"):
+        from ..materials import model_of
 
-        parts = [p.strip() for p in model_or_name.split("+")]
-        if any(not p for p in parts):
-            raise BRDFValueError(f"model name {model_or_name!r} has an empty term")
-        out = models.create(parts[0])
-        for p in parts[1:]:
-            out = out + models.create(p)
-        return out
-    if isinstance(model_or_name, Mapping):
-        from .. import models
-
-        return models.from_dict(dict(model_or_name))
+        return model_of(dict(model_or_name) if isinstance(model_or_name, Mapping)
+                        else model_or_name)
     if hasattr(model_or_name, "eval") and hasattr(model_or_name, "params"):
         return model_or_name
     raise BRDFTypeError(
@@ -241,7 +235,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
          sparse, seed) -> FitResult:
     model = resolve_model(model_or_name)
     loss = check_loss(loss, fd)
-    layout = Layout(model, fd.wavelengths, fixed=fixed, spectral=spectral, initial=initial)
+    layout = Layout(model, fd.wavelengths, fixed=fixed, spectral=spectral, initial=initial,
+                    band_labels=fd.channels)
     obj = Objective(layout, fd, loss)
     # per-band problems: a dense (M, P) Jacobian costs M * P * 8 bytes and an SVD per
     # iteration; the sparse form holds ~M entries per parameter *name* and scipy's trf
@@ -318,6 +313,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
         n_values=fd.n_values,
         n_samples=fd.n_samples,
         wavelengths=fd.wavelengths,
+        channels=fd.channels,
+        colour_space=fd.colour_space,
         fit_seconds=fit_seconds,
         eval_seconds=eval_s,
         n_evaluations=obj.n_evals,

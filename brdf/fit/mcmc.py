@@ -120,7 +120,7 @@ def sample(
     *,
     start=None,
     fixed=None,
-    spectral: str = "shared",
+    spectral: str = "per_band",
     priors: dict | None = None,
     likelihood: str = "gaussian",
     nu: float = 4.0,
@@ -156,8 +156,8 @@ def sample(
     start : FitResult, optional
         A least-squares fit to start from (default: fitted here on the training samples).
     fixed, spectral
-        As for :func:`brdf.fit.fit` (default ``spectral="shared"``: one value per
-        parameter; ``"per_band"`` samples one value per wavelength).
+        As for :func:`brdf.fit.fit`, with the same default (``spectral="per_band"``: one
+        value per wavelength or RGB channel; ``"shared"``: one value per parameter).
     priors : dict, optional
         Overrides of the declared priors, ``{name: ("normal", mu, sd)}`` etc.
         (:mod:`brdf.fit.priors`).

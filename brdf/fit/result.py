@@ -75,6 +75,41 @@ class FitResult:
     data_path: Path | None = None
     data_provenance: dict = field(default_factory=dict)
     options: dict = field(default_factory=dict)
+    channels: tuple = ()
+    colour_space: str | None = None
+
+    # --------------------------------------------------------- as a material
+    @property
+    def material(self):
+        """The fitted material (:class:`brdf.materials.adapters.FittedMaterial`): render
+        it, export it, plot it; RGB fits upsample their channels to spectra."""
+        from ..materials.adapters import FittedMaterial
+
+        return FittedMaterial(self.model, None if self.channels else self.wavelengths,
+                              self.channels, self.colour_space, name=self.model_name,
+                              source=self)
+
+    @property
+    def traits(self):
+        return self.material.traits
+
+    def eval(self, wi, wo, wavelength=None, x=None, y=None):
+        """The fitted material's f_r (see :attr:`material`)."""
+        return self.material.eval(wi, wo, wavelength, x, y)
+
+    @property
+    def fresnel(self) -> dict:
+        """The Fresnel term of each microfacet lobe: ``{"ggx": "dielectric"}``."""
+        d = self.model.to_dict()
+        comps = d["components"] if d.get("type") == "sum" else [d]
+        out = {}
+        for c in comps:
+            if "fresnel" in c:
+                name, k = c["type"], 2
+                while name in out:
+                    name, k = f"{c['type']}_{k}", k + 1
+                out[name] = c["fresnel"]
+        return out
 
     # ------------------------------------------------------------- views
     @property
@@ -168,7 +203,10 @@ class FitResult:
             "n_params": int(self.theta.size),
             "n_values": self.n_values,
             "n_samples": self.n_samples,
-            "wavelengths": self.wavelengths,
+            "wavelengths": None if self.channels else self.wavelengths,
+            "channels": list(self.channels),
+            "colour_space": self.colour_space,
+            "fresnel": self.fresnel,
             "fit_seconds": self.fit_seconds,
             "eval_ns_per_sample": self.eval_ns_per_sample,
             "eval_ns_per_value": self.eval_ns_per_value,
@@ -195,8 +233,13 @@ class FitResult:
         lines = [f"Fit of {self.model_name} ({self.loss} loss): "
                  f"{'converged' if self.converged else 'NOT CONVERGED'} - {self.message}"]
         nb = "" if self.wavelengths is None else f" x {self.wavelengths.size} bands"
+        if self.channels:
+            nb = f" x {len(self.channels)} channels ({', '.join(self.channels)}, " \
+                 f"{self.colour_space})"
         lines.append(f"  data: {self.n_samples} samples{nb}, {self.n_values} values used; "
                      f"{self.theta.size} free parameters, Jacobian rank {self.rank}")
+        if self.fresnel:
+            lines.append("  Fresnel: " + ", ".join(f"{k} {v}" for k, v in self.fresnel.items()))
         units = self.layout.units()
         se = np.sqrt(np.abs(np.diag(self.covariance)))
         lines.append("  parameters (natural units, ± 1 standard error):")
@@ -296,7 +339,7 @@ class FitResult:
                 g.create_dataset("stderr", data=np.sqrt(np.abs(np.diag(self.covariance))))
                 g.create_dataset("covariance", data=self.covariance)
                 g.create_dataset("correlation", data=self.correlation)
-                if self.wavelengths is not None:
+                if self.wavelengths is not None and not self.channels:
                     g.create_dataset("wavelengths", data=self.wavelengths).attrs["units"] = "nm"
         return path
 
@@ -316,8 +359,8 @@ def _check_format(path: Path) -> None:
         )
 
 
-def load_result(path: str | Path, name: str | None = None) -> dict:
-    """Read a stored fit back as its :meth:`FitResult.to_dict` dict.
+def load_result(path: str | Path, name: str | None = None) -> FitResult:
+    """Read a stored fit back as the :class:`FitResult` that was saved.
 
     Parameters
     ----------
@@ -328,8 +371,9 @@ def load_result(path: str | Path, name: str | None = None) -> dict:
 
     Returns
     -------
-    dict
-        The result's dict plus ``covariance`` (list of lists).
+    FitResult
+        Equal to the saved result in every stored field (parameters, covariance,
+        metrics, timings, options); ``to_dict()`` gives back the saved dict.
 
     Raises
     ------
@@ -341,16 +385,78 @@ def load_result(path: str | Path, name: str | None = None) -> dict:
     if not path.is_file():
         raise BRDFFileNotFoundError(f"fit-results file {str(path)!r} does not exist")
     _check_format(path)
-    with h5py.File(path, "r") as f:
-        fits = f.get("fits")
-        names = sorted(fits) if fits is not None else []
-        if name is None:
-            if len(names) != 1:
-                raise BRDFKeyError(f"{str(path)!r} holds fits {names}; pass name= to choose one")
-            name = names[0]
-        if name not in names:
-            raise BRDFKeyError(f"{str(path)!r} has no fit {name!r}; it holds {names}")
-        g = fits[name]
-        out = json.loads(g.attrs["json"])
-        out["covariance"] = g["covariance"][()].tolist()
-        return out
+    try:
+        with h5py.File(path, "r") as f:
+            fits = f.get("fits")
+            names = sorted(fits) if fits is not None else []
+            if name is None:
+                if len(names) != 1:
+                    raise BRDFKeyError(
+                        f"{str(path)!r} holds fits {names}; choose one (name=..., or "
+                        f"FILE#NAME on the command line)")
+                name = names[0]
+            if name not in names:
+                raise BRDFKeyError(f"{str(path)!r} has no fit {name!r}; it holds {names}")
+            g = fits[name]
+            d = json.loads(g.attrs["json"])
+            theta = np.asarray(g["theta"][()], dtype=float)
+            cov = np.asarray(g["covariance"][()], dtype=float)
+            corr = np.asarray(g["correlation"][()], dtype=float)
+            wl = np.asarray(g["wavelengths"][()], dtype=float) if "wavelengths" in g else None
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        if isinstance(exc, BRDFKeyError):
+            raise
+        raise BRDFFormatError(
+            f"{str(path)!r} is not a readable fit-results file ({type(exc).__name__})"
+        ) from None
+    return _from_dict(d, theta, cov, corr, wl, path)
+
+
+def _from_dict(d: dict, theta, cov, corr, wl, path: Path) -> FitResult:
+    """Rebuild the result object from its stored dict and arrays."""
+    from ..materials import parse_model
+    from .layout import Layout
+
+    channels = tuple(d.get("channels") or ())
+    if channels:
+        from ..materials.rgb import CHANNEL_WAVELENGTHS
+
+        wl = np.asarray(CHANNEL_WAVELENGTHS, dtype=float)
+    try:
+        model = parse_model(d["model_dict"])
+        opts = d.get("options") or {}
+        params = d.get("params") or {}
+        fixed = {k: params[k] for k in d.get("fixed") or () if k in params}
+        layout = Layout(model, wl, fixed=fixed, spectral=opts.get("spectral", "per_band"),
+                        band_labels=channels)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise BRDFFormatError(
+            f"{str(path)!r}: the stored fit cannot be rebuilt ({exc})") from None
+    nan = float("nan")
+
+    def num(v):
+        return nan if v is None else v
+
+    metrics = {k: num(v) for k, v in (d.get("metrics") or {}).items()}
+    info = {"aic": num(d.get("aic")), "bic": num(d.get("bic")),
+            "log_likelihood": num(d.get("log_likelihood"))}
+    data = d.get("data") or {}
+    return FitResult(
+        model=model, layout=layout, theta=theta, covariance=cov, correlation=corr,
+        loss=d["loss"], metrics=metrics, information=info, n_values=int(d["n_values"]),
+        n_samples=int(d["n_samples"]), wavelengths=wl,
+        fit_seconds=num(d.get("fit_seconds")),
+        eval_seconds=num(d.get("eval_ns_per_sample")) * 1e-9,
+        n_evaluations=int(d.get("n_evaluations") or 0), nfev=int(d.get("nfev") or 0),
+        njev=int(d.get("njev") or 0), converged=bool(d.get("converged")),
+        status=d.get("status"), message=str(d.get("message", "")),
+        rank=int(d.get("jacobian_rank") or 0), init=d.get("init") or {},
+        absolute_sigma=bool(d.get("absolute_sigma", True)), at_bounds=d.get("at_bounds") or [],
+        data_path=Path(data["path"]) if data.get("path") else None,
+        data_provenance={"source": data.get("source")} if data.get("source") else {},
+        options=d.get("options") or {}, channels=channels,
+        colour_space=d.get("colour_space"),
+    )
+
+
+FitResult.load = staticmethod(load_result)  # FitResult.load(path, name=None)

@@ -167,11 +167,10 @@ class MERLMaterial:
 
         Returns
         -------
-        ChannelTables
-            One :class:`brdf.store.Table` per channel R, G, B.
+        brdf.store.Table
+            Axes theta_h, theta_d, phi_d and a channel axis R, G, B (linear sRGB).
         """
         from ..store import Axis, Table
-        from .channels import ChannelTables
 
         if unmeasured not in ("keep", "zero"):
             raise BRDFValueError(f"unmeasured must be 'keep' or 'zero'; got {unmeasured!r}")
@@ -189,19 +188,18 @@ class MERLMaterial:
             "unmeasured_fraction": self.unmeasured_fraction,
             "grid": "cell starts; theta_h square-root spaced; phi_d + pi repeated",
         }
-        return ChannelTables(
-            {c: Table(axes, vals[k], "brdf", dict(prov, channel=c)) for k, c in enumerate("RGB")}
-        )
+        band = Axis("channel", units="sRGB", labels=("R", "G", "B"))
+        return Table(axes + [band], np.ascontiguousarray(np.moveaxis(vals, 0, -1)), "brdf", prov)
 
     @classmethod
     def from_values(cls, values) -> MERLMaterial:
-        """From f_r values (90, 90, 180, 3) or (90, 90, 360, 3), or ChannelTables.
+        """From f_r values (90, 90, 180, 3) or (90, 90, 360, 3), or an RGB table.
 
         The stored numbers are chosen so that reading them back (stored x
         scale, in float64) reproduces ``values`` exactly.
         """
-        if hasattr(values, "tables"):
-            values = values.values
+        if getattr(values, "channels", ()):  # an RGB store table on the MERL grid
+            values = np.asarray(values.values)
         v = as_float_array(values, "values")
         if v.shape == (90, 90, 360, 3):
             v = v[:, :, :180]
@@ -264,7 +262,7 @@ def write_merl(path: str | os.PathLike, material) -> None:
     Parameters
     ----------
     path : str or os.PathLike
-    material : MERLMaterial, ChannelTables or array
+    material : MERLMaterial, RGB store table or array
         A :class:`MERLMaterial` is written with its raw numbers unchanged (a
         read/write round trip is byte-identical); tables or f_r arrays go
         through :meth:`MERLMaterial.from_values`.

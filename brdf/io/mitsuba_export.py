@@ -7,15 +7,17 @@ Mappings (our model -> Mitsuba 3 plugin), exact unless marked:
 ``ggx`` / ``beckmann``, fresnel ``conductor``,    ``roughconductor`` (distribution, alpha or
 shadowing ``separable``                           alpha_u/alpha_v, eta, k)
 same with fresnel ``none``                        ``roughconductor`` with ``material = none``
+same with fresnel ``dielectric`` (eta >= 1)       ``roughconductor`` with ``k = 0`` (the
+                                                  conductor Fresnel at k = 0 is the
+                                                  dielectric one for outside incidence)
 ``a + b + ...`` of the above                       nested ``blendbsdf``: weights w and the
                                                   lobes scaled by 1/w (diffuse at most 1,
                                                   ``specular_reflectance`` free): exact
-``lambert + ggx/beckmann(dielectric eta)``        ``roughplastic`` (approximate: Mitsuba adds
-                                                  Fresnel-weighted internal scattering)
 ================================================  ===========================================
 
-Mitsuba's ``principled`` BSDF (a layered Disney model) matches none of our
-models exactly and is not used; Schlick Fresnel, Oren-Nayar and the Phong-family
+Mitsuba's ``roughplastic`` (internal scattering between coat and base) and
+``principled`` (a layered Disney model) match none of our models and are not used
+(``roughplastic`` differed from a fitted Lambert + dielectric GGX by a median 74 %); Schlick Fresnel, Oren-Nayar and the Phong-family
 lobes have no Mitsuba 3 counterpart and raise.
 
 Mitsuba's rough conductors use the separable Smith term G1(wi) G1(wo); a model
@@ -43,17 +45,30 @@ import numpy as np
 from .._atomic import atomic_path
 from ..errors import BRDFTypeError, BRDFValueError, BRDFWarning
 
-__all__ = ["to_mitsuba_dict", "to_mitsuba_xml", "write_mitsuba_xml"]
+__all__ = ["to_mitsuba_dict", "to_mitsuba_xml", "write_mitsuba_xml", "material_model",
+           "export_notes"]
+
+
+def material_model(material) -> tuple[dict, Any]:
+    """(model dict, wavelengths) of a material the exporter maps: an analytic model, or a
+    fit result's model on its bands (None for RGB channels: 3-vectors become ``rgb``)."""
+    if isinstance(material, dict):
+        return material, None
+    model = getattr(material, "model", None)
+    traits = getattr(material, "traits", None)
+    if model is not None and hasattr(model, "to_dict") and traits is not None:  # a fit
+        wl = np.asarray(traits.wavelengths, float) if traits.is_spectral else None
+        return model.to_dict(), wl
+    if hasattr(material, "to_dict") and hasattr(material, "params"):  # a model
+        return material.to_dict(), None
+    raise BRDFTypeError(
+        f"the Mitsuba export maps analytic models and fit results; got "
+        f"{type(material).__name__} (tabulated data have no Mitsuba plugin here; an RGL "
+        ".bsdf file is used as it is by Mitsuba's 'measured' plugin)")
 
 
 def _as_model_dict(model) -> dict:
-    if isinstance(model, dict):
-        return model
-    if hasattr(model, "to_dict"):
-        return model.to_dict()
-    raise BRDFTypeError(
-        f"model must be a brdf.models model or its dict; got {type(model).__name__}"
-    )
+    return material_model(model)[0]
 
 
 def _spectral_values(value):
@@ -94,8 +109,8 @@ class _Exporter:
     def approx(self, why: str) -> None:
         if self.strict:
             raise BRDFValueError(
-                f"no exact Mitsuba 3 equivalent: {why}; pass strict=False to export an "
-                "approximation"
+                f"no exact Mitsuba 3 equivalent: {why}; allow an approximation (API: "
+                "strict=False; `brdf convert` does unless --strict is given)"
             )
         warnings.warn(f"Mitsuba export is approximate: {why}", BRDFWarning, stacklevel=4)
         self.notes.append(why)
@@ -133,23 +148,30 @@ class _Exporter:
         if fresnel == "conductor":
             out["eta"] = _texture(d["eta"], "eta", self.wavelengths)
             out["k"] = _texture(d["k"], "k", self.wavelengths)
+        elif fresnel == "dielectric":
+            # the conductor Fresnel with k = 0 is the unpolarised dielectric Fresnel for
+            # light arriving from outside (eta > 1): exact for a reflection-only coat
+            eta = d["eta"]
+            if not isinstance(eta, (int, float)) and np.min(_spectral_values(eta)) < 1.0:
+                raise BRDFValueError("a dielectric eta below 1 (total internal reflection "
+                                     "from outside) has no roughconductor equivalent")
+            if isinstance(eta, (int, float)) and eta < 1.0:
+                raise BRDFValueError("a dielectric eta below 1 (total internal reflection "
+                                     "from outside) has no roughconductor equivalent")
+            out["eta"] = _texture(eta, "eta", self.wavelengths)
+            out["k"] = 0.0
         elif fresnel == "none":
             out["material"] = "none"
         else:
             raise BRDFValueError(
                 f"{d['type']} with fresnel={fresnel!r} has no Mitsuba 3 roughconductor "
-                "equivalent (conductor and none only; lambert + dielectric -> roughplastic)"
+                "equivalent (conductor, dielectric and none only)"
             )
         if scale != 1.0:
             out["specular_reflectance"] = scale
         return out
 
     def _sum(self, comps: list[dict], scale: float) -> dict:
-        kinds = [c.get("type") for c in comps]
-        if sorted(kinds) in (["ggx", "lambert"], ["beckmann", "lambert"]):
-            spec = comps[kinds.index("ggx" if "ggx" in kinds else "beckmann")]
-            if spec.get("fresnel") == "dielectric":
-                return self._plastic(comps[kinds.index("lambert")], spec, scale)
         diffuse = [c for c in comps if c.get("type") == "lambert"]
         rest = [c for c in comps if c.get("type") != "lambert"]
         if not diffuse:
@@ -187,20 +209,17 @@ class _Exporter:
                     "bsdf_1": node}
         return node
 
-    def _plastic(self, diffuse: dict, spec: dict, scale: float) -> dict:
-        self.approx("lambert + dielectric microfacet -> roughplastic (Mitsuba adds "
-                    "Fresnel-weighted internal scattering to the diffuse part)")
-        eta = _texture(spec["eta"], "eta", self.wavelengths)
-        if not isinstance(eta, float):
-            raise BRDFValueError("roughplastic needs a scalar eta (int_ior); got a spectrum")
-        out = {"type": "roughplastic", "distribution": spec["type"],
-               "alpha": float(spec.get("alpha", spec.get("alpha_x", 0.1))),
-               "int_ior": eta, "ext_ior": 1.0,
-               "diffuse_reflectance": self._reflectance(diffuse["albedo"], "albedo", scale),
-               "nonlinear": False}
-        if spec.get("anisotropic"):
-            self.approx("roughplastic is isotropic; alpha_x is used")
-        return out
+
+def export_notes(model, *, wavelengths=None) -> list[str]:
+    """The approximations a (non-strict) export of ``model`` makes; [] when exact."""
+    if callable(getattr(model, "to_mitsuba", None)):
+        return []
+    d, wl = material_model(model)
+    ex = _Exporter(False, wl if wavelengths is None else wavelengths)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BRDFWarning)
+        ex.lobe(d)
+    return ex.notes
 
 
 def _strip(node):
@@ -215,8 +234,10 @@ def to_mitsuba_dict(model, *, strict: bool = True, wavelengths=None,
 
     Parameters
     ----------
-    model : brdf.models.Model or dict
-        A model or its ``to_dict()``.
+    model : brdf.models.Model, fit result (material), RGL material or dict
+        A model or its ``to_dict()``; a fit's material exports its fitted model (RGB
+        channels as ``rgb`` values, bands as spectra); an RGL file becomes Mitsuba's
+        own ``measured`` plugin reading that file (exact).
     strict : bool
         Raise on approximate mappings (default) or warn and go on.
     wavelengths : array (L,), optional
@@ -238,8 +259,12 @@ def to_mitsuba_dict(model, *, strict: bool = True, wavelengths=None,
     >>> to_mitsuba_dict({"type": "lambert", "albedo": 0.5})
     {'type': 'diffuse', 'reflectance': {'type': 'rgb', 'value': [0.5, 0.5, 0.5]}}
     """
-    ex = _Exporter(strict, wavelengths)
-    out = _strip(ex.lobe(_as_model_dict(model)))
+    own = getattr(model, "to_mitsuba", None)  # a material Mitsuba reads as it is (RGL)
+    if callable(own):
+        return own()
+    d, wl = material_model(model)
+    ex = _Exporter(strict, wl if wavelengths is None else wavelengths)
+    out = _strip(ex.lobe(d))
     if keep_notes and ex.notes:
         out["_approximations"] = ex.notes
     return out
@@ -286,8 +311,13 @@ def to_mitsuba_xml(model, *, strict: bool = True, wavelengths=None, bsdf_id: str
         Wrap it in ``<scene version="3.0.0">`` so that ``mitsuba.load_file``
         accepts the file on its own.
     """
-    ex = _Exporter(strict, wavelengths)
-    node = ex.lobe(_as_model_dict(model))
+    own = getattr(model, "to_mitsuba", None)
+    if callable(own):
+        ex, node = _Exporter(strict, None), own()
+    else:
+        d, wl = material_model(model)
+        ex = _Exporter(strict, wl if wavelengths is None else wavelengths)
+        node = ex.lobe(d)
     lines = _xml_node("bsdf", None, node, "    " if scene else "")
     if bsdf_id:
         lines[0] = lines[0].replace("<bsdf ", f"<bsdf id={quoteattr(bsdf_id)} ", 1)

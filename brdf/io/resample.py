@@ -63,7 +63,7 @@ def _evaluate_grid(material, axes, block: int, progress: bool | None,
     kind = axis_set_of(names)
     shape = tuple(len(a) for a in axes)
     total = int(np.prod(shape))
-    out = np.empty((total, material.channels))
+    out = np.empty((total, material.traits.n_bands or 1))
     show = (total > 16 * block) if progress is None else progress
     for start in tqdm(range(0, total, block), disable=not show, desc="resample", unit="block"):
         flat = np.arange(start, min(start + block, total))
@@ -73,7 +73,7 @@ def _evaluate_grid(material, axes, block: int, progress: bool | None,
         wi = wi / np.linalg.norm(wi, axis=-1, keepdims=True)
         wo = wo / np.linalg.norm(wo, axis=-1, keepdims=True)
         out[flat] = _values(material, wi, wo, theta_max)
-    return out.reshape(shape + (material.channels,))
+    return out.reshape(shape + (material.traits.n_bands or 1,))
 
 
 def to_table(
@@ -89,7 +89,7 @@ def to_table(
     block: int = 1 << 15,
     progress: bool | None = None,
 ):
-    """Resample ``material`` (anything with ``eval`` and ``channels``) into store tables.
+    """Resample ``material`` (a material with spectral or RGB traits) into a store table.
 
     Parameters
     ----------
@@ -114,9 +114,9 @@ def to_table(
 
     Returns
     -------
-    Table or ChannelTables
+    Table
         A spectral material gives one Table with a last ``wavelength`` axis; an
-        RGB one gives :class:`~brdf.io.channels.ChannelTables` (R, G, B).  The
+        RGB one a table with a channel axis (R, G, B, linear sRGB).  The
         resampling error is in ``provenance["resampling_error"]``.
 
     Raises
@@ -125,7 +125,6 @@ def to_table(
         Grid sizes below 2 or ``theta_max`` outside (0, π/2].
     """
     from ..store import Axis, Table
-    from .channels import ChannelTables
 
     if axes is None:
         for name, n in (("n_theta", n_theta), ("n_phi", n_phi)):
@@ -142,22 +141,15 @@ def to_table(
         "resampled": "material evaluated at every grid point; multilinear in between",
         "theta_max": float(theta_max),
     }
-    lam = getattr(material, "wavelengths", None)
-    if lam is not None:
-        table = Table(list(axes) + [Axis("wavelength", lam)], values, "brdf", prov)
+    traits = material.traits
+    if traits.is_rgb:
+        band = Axis("channel", units=traits.colour_space, labels=traits.channels)
     else:
-        names = ("R", "G", "B") if values.shape[-1] == 3 else tuple(
-            f"c{k}" for k in range(values.shape[-1])
-        )
-        table = ChannelTables(
-            {c: Table(list(axes), values[..., k], "brdf", dict(prov, channel=c))
-             for k, c in enumerate(names)}
-        )
+        band = Axis("wavelength", np.asarray(traits.wavelengths, dtype=float))
+    table = Table(list(axes) + [band], values, "brdf", prov)
     if n_check:
-        err = resampling_error(material, table, n=n_check, seed=seed,
-                               theta_max=float(theta_max))
-        for t in getattr(table, "tables", {"": table}).values():
-            t.provenance["resampling_error"] = err
+        table.provenance["resampling_error"] = resampling_error(
+            material, table, n=n_check, seed=seed, theta_max=float(theta_max))
     return table
 
 
@@ -182,8 +174,8 @@ def random_samples(material, n: int = 4000, *, seed: int = 0,
     theta_max : float
         Radians.
     channel : int or {"R", "G", "B"}, optional
-        For RGB data: keep one channel (values (N,)); by default all (N, 3) and
-        ``wavelengths`` None.
+        For RGB data: keep one channel (values (N,)); by default all (N, 3), with
+        ``channels`` and ``colour_space`` naming them (``wavelengths`` None).
 
     Returns
     -------
@@ -202,17 +194,21 @@ def random_samples(material, n: int = 4000, *, seed: int = 0,
     rng = np.random.default_rng(seed)
     wi, wo = _cap_directions(rng, n, theta_max), _cap_directions(rng, n, theta_max)
     values = material.eval(wi, wo)
-    lam = getattr(material, "wavelengths", None)
+    traits = material.traits
+    lam = np.asarray(traits.wavelengths, dtype=float) if traits.wavelengths else None
+    channels = traits.channels
     if channel is not None:
-        if lam is not None:
+        if not traits.is_rgb:
             raise BRDFValueError("channel applies to RGB data; this material is spectral")
         names = {"R": 0, "G": 1, "B": 2}
         k = names.get(channel, channel)
         if not isinstance(k, (int, np.integer)) or not 0 <= k < values.shape[1]:
             raise BRDFValueError(f"channel must be 0-2 or one of R, G, B; got {channel!r}")
         values = values[:, k]
+        channels = ()
     return {
         "wi": wi, "wo": wo, "values": values, "wavelengths": lam,
+        "channels": channels, "colour_space": traits.colour_space if channels else None,
         "provenance": {"source": f"{type(material).__name__} {getattr(material, 'path', '')}",
                        "sampling": "uniform solid angle, both directions",
                        "theta_max": float(theta_max), "seed": int(seed), "channel": channel},

@@ -268,6 +268,10 @@ class RGLMaterial:
             raise BRDFValueError(f"wavelength must be > 0 nm; got {lam.ravel()[:6]}")
         return lam.ravel(), lam.ndim == 0
 
+    def to_mitsuba(self) -> dict:
+        """Mitsuba 3's ``measured`` plugin reading this very file (exact by definition)."""
+        return {"type": "measured", "filename": str(self.path.resolve())}
+
     # ---------------------------------------------------------------- store
     def to_table(self, **kwargs):
         """Resample on a regular grid into a :class:`brdf.store.Table`.

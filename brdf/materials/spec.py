@@ -28,7 +28,7 @@ from typing import Any
 
 from ..errors import BRDFFileNotFoundError, BRDFKeyError, BRDFTypeError, BRDFValueError
 
-__all__ = ["parse_model", "model_dict", "split_terms"]
+__all__ = ["parse_model", "model_dict", "split_terms", "model_of"]
 
 _TERM = re.compile(r"\+(?=\s*[A-Za-z_])")  # '+' before a name; '1e+3' stays a number
 
@@ -186,6 +186,32 @@ def parse_model(spec: Any, what: str = "model"):
     except (BRDFKeyError, BRDFValueError, BRDFTypeError) as exc:
         msg = str(exc).strip("'\"")
         raise type(exc)(f"{what}: {msg}") from None
+
+
+def model_of(spec: Any, what: str = "model"):
+    """The analytic model a spec names, where a fit-result file (``fit.h5[#NAME]``) or
+    a :class:`brdf.fit.FitResult` also names one (its fitted model: the seed of a new
+    fit or of ``brdf sample``)."""
+    from .. import models
+
+    if isinstance(spec, models.Model):
+        return spec
+    if hasattr(spec, "model") and hasattr(spec, "layout"):  # a FitResult
+        return spec.model
+    if isinstance(spec, (str, os.PathLike)):
+        path, _, group = str(spec).partition("#")
+        if os.path.isfile(path) and not path.lower().endswith(".json"):
+            from ..io import detect_format
+
+            kind = detect_format(path)
+            if kind != "fit":
+                raise BRDFValueError(
+                    f"{what}: {Path(path).name} is a {kind} file; a model is a spec "
+                    "(lambert+ggx:alpha=0.1), JSON, or a fit-result file")
+            from ..fit.result import load_result
+
+            return load_result(path, group or None).model
+    return parse_model(spec, what)
 
 
 def did_you_mean(word: str, choices) -> str:

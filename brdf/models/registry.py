@@ -62,7 +62,7 @@ def model_class(name: str) -> type[Model]:
         near = difflib.get_close_matches(name, list(_REGISTRY), n=3, cutoff=0.6)
         hint = f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
         raise BRDFKeyError(
-            f"unknown model {name!r}{hint} (known models: {', '.join(available())})"
+            f"unknown model {name!r}{hint}; known models are {', '.join(available())}"
         ) from None
 
 

@@ -148,6 +148,15 @@ class Table:
         """The channel names of an RGB table (its ``channel`` axis labels), else ()."""
         return self.axis("channel").labels if "channel" in self.names else ()
 
+    def channel(self, name: str) -> Table:
+        """The grey table of one channel of an RGB table (``table.channel("G")``)."""
+        if name not in self.channels:
+            raise BRDFKeyError(
+                f"the table has no channel {name!r}; its channels are {self.channels}")
+        k = self.channels.index(name)
+        return Table(self._axes[:-1], np.asarray(self._values[..., k]), self.quantity,
+                     dict(self.provenance, channel=name), dict(self._sym))
+
     @property
     def colour_space(self) -> str | None:
         """The RGB colour space of a channel table's values (linear), else None."""

@@ -111,12 +111,19 @@ def test_approximate_mappings_need_consent():
         d = to_mitsuba_dict(correlated, strict=False, keep_notes=True)
     assert any(issubclass(w.category, BRDFWarning) for w in rec)
     assert d["type"] == "roughconductor" and "separable" in d["_approximations"][0]
+    # a Lambert base + dielectric coat is exact: a blend of diffuse and a roughconductor
+    # with k = 0 (the conductor Fresnel at k = 0 is the dielectric one from outside)
     plastic = c("lambert", albedo=0.5) + c("ggx", alpha=0.2, fresnel="dielectric", eta=1.5,
                                              shadowing="separable")
-    with pytest.warns(BRDFWarning, match="roughplastic"):
-        d = to_mitsuba_dict(plastic, strict=False)
+    d = to_mitsuba_dict(plastic)
     mi.set_variant("scalar_rgb")
-    assert d["type"] == "roughplastic" and mi.load_dict(d) is not None
+    assert d["type"] == "blendbsdf" and d["bsdf_1"]["k"] == 0.0
+    rng = np.random.default_rng(5)
+    wi, wo = random_hemisphere(rng, 100), random_hemisphere(rng, 100)
+    keep = (wi[:, 2] > 0.05) & (wo[:, 2] > 0.05)
+    got = _mitsuba_fr(mi.load_dict(d), wi[keep], wo[keep])
+    ref = _ours(plastic, wi[keep], wo[keep])
+    assert np.max(np.abs(got - ref) / ref) < 1e-5
     with pytest.raises(BRDFValueError, match="no Mitsuba 3 export"):
         to_mitsuba_dict({"type": "oren_nayar", "albedo": 0.5, "sigma": 0.3})
     with pytest.raises(BRDFValueError, match="wavelengths="):

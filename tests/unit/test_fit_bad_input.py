@@ -96,7 +96,7 @@ def test_missing_file(tmp_path):
         fit("lambert", tmp_path / "nope.h5")
     junk = tmp_path / "junk.h5"
     junk.write_text("not hdf5")
-    with pytest.raises(BRDFValueError, match="neither a measurement dataset nor a store table"):
+    with pytest.raises(BRDFError, match="unrecognised format"):
         fit("lambert", junk)
 
 
@@ -132,7 +132,8 @@ def test_spectral_option_errors(sample):
         fit("lambert", spec, spectral="bands")
     with pytest.raises(BRDFKeyError, match="spectral names parameter 'rho'"):
         fit("lambert", spec, spectral=["rho"])
-    res = fit("lambert+ggx", spec, spectral=["lambert.albedo"], fixed={"ggx.k": 0.0},
+    res = fit("lambert+ggx:fresnel=conductor", spec, spectral=["lambert.albedo"],
+              fixed={"ggx.k": 0.0},
               measure_eval=False)
     assert res.labels[:2] == ["lambert.albedo[500nm]", "lambert.albedo[600nm]"]
     assert isinstance(res.params["ggx.eta"], float)

@@ -41,13 +41,14 @@ def test_summary_line_and_output_file(data_file, tmp_path, capsys):
                '{"type": "ggx", "fresnel": "schlick"}]}', "-o", str(res), "--loss", "l2"])
     line = capsys.readouterr().out.strip()
     assert rc == 0 and len(line.splitlines()) == 1
-    assert line.startswith("lambert+ggx: rmse") and "ns/sample" in line and str(res) in line
-    d = load_result(res)
+    assert line.startswith("lambert+ggx [ggx schlick]: rmse") and "ns/sample" in line
+    assert str(res) in line  # the Fresnel used is named in the summary line
+    d = load_result(res).to_dict()
     assert d["loss"] == "l2" and d["params"]["ggx.alpha"] == pytest.approx(0.1, rel=0.05)
 
 
 def test_fix_and_init_options(data_file, capsys):
-    rc = main(["fit", str(data_file), "--model", "lambert+ggx", "--fix", "ggx.k=0",
+    rc = main(["fit", str(data_file), "--model", "lambert+ggx:fresnel=conductor", "--fix", "ggx.k=0",
                "--init", "ggx.alpha=0.2", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert out["fixed"] == ["ggx.k"] and out["params"]["ggx.k"] == 0.0
@@ -99,6 +100,13 @@ def test_noise_free_dataset_from_measure(tmp_path, capsys):
 def test_measured_rgl_file_is_sampled(shared_data, capsys):
     pytest.importorskip("brdf.io.resample")
     path = shared_data / "rgl" / "paper_white_rgb.bsdf"
-    rc = main(["fit", str(path), "--model", "lambert", "--samples", "1500", "--json"])
+    rc = main(["fit", str(path), "--model", "lambert", "--samples", "1500", "--json",
+               "--channel", "G"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and abs(out["params"]["albedo"] - 0.83) < 0.03  # data README: ~0.83
+    # without --channel every channel is fitted at once (one albedo per channel)
+    rc = main(["fit", str(path), "--model", "lambert", "--samples", "1500", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["channels"] == ["R", "G", "B"] and out["colour_space"] == "sRGB"
+    albedo = np.array(out["params"]["albedo"])
+    assert albedo.shape == (3,) and abs(albedo[1] - 0.83) < 0.03 and np.all(albedo > 0.7)

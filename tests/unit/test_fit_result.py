@@ -71,9 +71,15 @@ def test_report_text(result):
 def test_save_beside_the_data_and_load(result, dataset_file):
     path = result.save()
     assert path == dataset_file.with_name("campaign.fit.h5")
-    d = load_result(path)
+    back = load_result(path)  # the saved object, not a dict
+    assert isinstance(back, type(result))
+    d = back.to_dict()
     assert d["params"] == json.loads(result.to_json())["params"]
-    assert np.allclose(d["covariance"], result.covariance, equal_nan=True)
+    assert np.allclose(back.covariance, result.covariance, equal_nan=True)
+    assert back.labels == result.labels and back.report() == result.report()
+    wi, wo = np.array([[0.0, 0.6, 0.8]]), np.array([[0.28, 0.0, 0.96]])
+    wl = np.array([450.0, 550.0, 650.0])
+    np.testing.assert_allclose(back.eval(wi, wo, wl), result.model.eval(wi, wo, wl), rtol=1e-15)
     with h5py.File(path) as f:
         g = f["fits/lambert+ggx"]
         assert json.loads(g["theta"].attrs["labels"])[0] == "lambert.albedo[450nm]"
@@ -81,10 +87,10 @@ def test_save_beside_the_data_and_load(result, dataset_file):
     # a second fit under another name keeps the first
     other = fit("lambert", dataset_file)
     other.save(path)
-    with pytest.raises(BRDFKeyError, match="pass name="):
+    with pytest.raises(BRDFKeyError, match="choose one"):
         load_result(path)
-    assert load_result(path, "lambert")["model"] == "lambert"
-    assert load_result(path, "lambert+ggx")["model"] == "lambert+ggx"
+    assert load_result(path, "lambert").model_name == "lambert"
+    assert load_result(path, "lambert+ggx").model_name == "lambert+ggx"
 
 
 def test_save_is_atomic(result, tmp_path, monkeypatch):

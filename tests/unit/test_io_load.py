@@ -61,11 +61,14 @@ def test_convert_rgl_to_store_and_merl(tmp_path, rgl, capsys):
     assert main(["convert", str(rgl), str(out), "--n-theta", "6", "--n-phi", "8", "--json",
                  "-q"]) == 0
     payload = json.loads(capsys.readouterr().out)
-    assert payload["kind"] == "RGLMaterial" and len(payload["written"]) == 3
+    assert payload["kind"] == "RGLMaterial" and len(payload["written"]) == 1
     assert payload["resampling_error"]["n"] > 0
     from brdf.store import open as open_table
 
-    t = open_table(tmp_path / "t.G.h5")
+    rgb = open_table(tmp_path / "t.h5")  # one file: a channel axis R, G, B (linear sRGB)
+    assert rgb.shape == (6, 6, 8, 3) and rgb.channels == ("R", "G", "B")
+    assert rgb.colour_space == "sRGB"
+    t = rgb.channel("G")
     assert t.shape == (6, 6, 8)
     mat = load(rgl)
     wi, wo = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0])
@@ -80,7 +83,10 @@ def test_convert_merl_scan_and_model(tmp_path, capsys):
     merl = tmp_path / "a.binary"
     write_merl(merl, MERLMaterial(np.full((3,) + MERL_SHAPE, 15.0)))
     assert main(["convert", str(merl), str(tmp_path / "a.h5")]) == 0
-    assert "a.R.h5" in capsys.readouterr().out
+    assert "a.h5" in capsys.readouterr().out
+    from brdf.store import open as open_table
+
+    assert open_table(tmp_path / "a.h5").channels == ("R", "G", "B")
     scan = tmp_path / "s.txt"
     scan.write_text("# theta_i 10\n10 0 0.3\n20 0 0.2\n")
     assert main(["convert", str(scan), str(tmp_path / "s.h5")]) == 0

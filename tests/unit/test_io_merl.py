@@ -86,8 +86,9 @@ def test_eval_matches_reference_lookup(merl_file, raw):
     same = np.all(mine == ref, axis=1)
     assert same.mean() >= 0.99, f"{(~same).sum()} of 400 pairs differ"  # cell-boundary ties
     assert np.all(m.eval([0, 0, -1.0], [0, 0, 1.0]) == 0)
-    with pytest.raises(BRDFValueError, match="wavelength must be None"):
-        m.eval(wi[:1], wo[:1], 550.0)
+    from brdf.materials.rgb import basis  # RGB asked at wavelengths: upsampled spectra
+
+    np.testing.assert_allclose(m.eval(wi[:1], wo[:1], [550.0]), m.eval(wi[:1], wo[:1]) @ basis([550.0]))
     with pytest.raises(BRDFValueError, match="same number of directions"):
         m.eval(wi[:3], wo[:2])
     np.testing.assert_array_equal(m.measured_at(wi[:5], wo[:5]), np.all(ref[:5] >= 0, axis=1))
@@ -102,7 +103,7 @@ def test_byte_exact_round_trip(merl_file, tmp_path):
 def test_table_round_trip_is_exact(merl_file, tmp_path, raw):
     m = read_merl(merl_file)
     tables = m.to_table()
-    t = tables["R"]
+    t = tables.channel("R")
     assert t.names == ("theta_h", "theta_d", "phi_d") and t.axes[2].periodic
     assert t.shape == (90, 90, 360)
     np.testing.assert_array_equal(t.values[..., :180], t.values[..., 180:])
@@ -110,7 +111,7 @@ def test_table_round_trip_is_exact(merl_file, tmp_path, raw):
     write_merl(out, tables)
     back = read_merl(out).to_table()
     for c in "RGB":
-        np.testing.assert_array_equal(back[c].values, tables[c].values)
+        np.testing.assert_array_equal(back.channel(c).values, tables.channel(c).values)
     # f_r values are exact; the stored numbers may move by one ulp where x -> x * scale is
     # not injective in float64 (several x give the same f_r)
     again = read_merl(out).raw
@@ -126,8 +127,8 @@ def test_table_round_trip_is_exact(merl_file, tmp_path, raw):
 def test_unmeasured_zero_and_bad_option(merl_file):
     m = read_merl(merl_file)
     z = m.to_table(unmeasured="zero")
-    assert np.all(np.asarray(z["B"].values) >= 0)
-    assert np.asarray(m.to_table()["B"].values).min() < 0
+    assert np.all(np.asarray(z.channel("B").values) >= 0)
+    assert np.asarray(m.to_table().channel("B").values).min() < 0
     with pytest.raises(BRDFValueError, match="unmeasured"):
         m.to_table(unmeasured="drop")
 

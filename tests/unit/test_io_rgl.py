@@ -175,15 +175,15 @@ def test_real_file_to_table_reports_resampling_error(shared_data, name):
     err = tables.provenance["resampling_error"]
     assert set(err) >= {"nrmse", "median_rel", "p95_rel", "max_rel", "max_abs"}
     assert 0 < err["median_rel"] < 0.2 and np.isfinite(err["nrmse"])
-    t = tables["G"]
+    t = tables.channel("G")
     assert t.names == ("theta_h", "theta_d", "phi_d")
     # at a grid node the table holds exactly the material's value
     th, td, pd = (a.values for a in t.axes)
     wi, wo = half_diff_to_directions(th[3], 0.0, td[5], pd[7])
     np.testing.assert_allclose(tables.eval(wi, wo)[1], mat.eval(wi, wo)[0, 1], rtol=1e-9)
     iso = mat.to_table(grid="isotropic", n_theta=16, n_phi=16, n_check=3000, progress=False)
-    assert iso["R"].names == ("theta_i", "theta_o", "phi_d")
-    ti, to, pdi = (a.values for a in iso["R"].axes)
+    assert iso.channel("R").names == ("theta_i", "theta_o", "phi_d")
+    ti, to, pdi = (a.values for a in iso.channel("R").axes)
     wi, wo = spherical_to_direction(ti[4], 0.0), spherical_to_direction(to[9], pdi[3])
     np.testing.assert_allclose(iso.eval(wi, wo)[2], mat.eval(wi, wo)[0, 2], rtol=1e-9)
     if "satin" in name:  # the specular peak needs the half-vector grid
@@ -280,8 +280,10 @@ def test_edges_horizon_grazing_and_normal(tmp_path):
 def test_bad_inputs(tmp_path):
     mat = read_rgl(make_rgl(tmp_path / "b.bsdf"))
     up = [0.0, 0.0, 1.0]
-    with pytest.raises(BRDFValueError, match="wavelength must be None"):
-        mat.eval(up, up, 550.0)
+    # RGB data asked at wavelengths are upsampled to spectra (brdf.materials.rgb)
+    np.testing.assert_allclose(
+        mat.eval(up, up, [550.0]),
+        mat.eval(up, up) @ __import__("brdf.materials.rgb", fromlist=["x"]).basis([550.0]))
     with pytest.raises(BRDFValueError, match="unit vectors"):
         mat.eval([0, 0, 2.0], up)
     with pytest.raises(BRDFValueError, match="finite"):
@@ -316,9 +318,9 @@ def test_inconsistent_structure_is_rejected(tmp_path, change, message):
 def test_to_table_anisotropic_and_spectral(tmp_path):
     aniso = read_rgl(make_rgl(tmp_path / "a.bsdf", n_phi=5))
     t = aniso.to_table(n_theta=4, n_phi=6, n_check=500, progress=False)
-    assert t["R"].names == ("theta_i", "phi_i", "theta_o", "phi_o")
-    wi = np.array([np.sin(0.7) * np.cos(t["R"].axes[1].values[2]),
-                   np.sin(0.7) * np.sin(t["R"].axes[1].values[2]), np.cos(0.7)])
+    assert t.channel("R").names == ("theta_i", "phi_i", "theta_o", "phi_o")
+    wi = np.array([np.sin(0.7) * np.cos(t.channel("R").axes[1].values[2]),
+                   np.sin(0.7) * np.sin(t.channel("R").axes[1].values[2]), np.cos(0.7)])
     assert np.isfinite(t.provenance["resampling_error"]["nrmse"])
     spec = read_rgl(make_rgl(tmp_path / "s.bsdf", wavelengths=[450.0, 550.0, 650.0]))
     ts = spec.to_table(n_theta=5, n_phi=8, n_check=500, progress=False)

@@ -1,0 +1,123 @@
+"""``convert(src, dst)``: every conversion ``brdf convert`` offers, as one library call.
+
+=======================================  ==================================================
+IN (any :func:`brdf.materials.load` spec)  OUT
+=======================================  ==================================================
+a model spec, model JSON, a fit result   ``.xml`` Mitsuba 3 scene with the BSDF, ``.json``
+(``fit.h5[#name]``), an RGL ``.bsdf``    Mitsuba dict: exact where Mitsuba has the model;
+                                         otherwise the nearest plugin, flagged, with its
+                                         error measured against Mitsuba itself
+RGL ``.bsdf``                            ``.h5`` store table resampled on a regular grid
+                                         (RGB: one table with a channel axis); ``.binary``
+MERL ``.binary``                         ``.h5`` store table on the MERL grid; ``.binary``
+text scans                               ``.h5`` measurement dataset
+=======================================  ==================================================
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BRDFValueError, BRDFWarning
+
+__all__ = ["convert", "OUT_SUFFIXES"]
+
+OUT_SUFFIXES = (".xml", ".json", ".h5", ".hdf5", ".binary")
+
+
+def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = False,
+            grid: str = "half_diff", n_theta: int = 45, n_phi: int = 90,
+            theta_max_deg: float = 88.0, unmeasured: str = "keep",
+            progress: bool | None = None, measure_error: bool = True) -> dict:
+    """Convert ``src`` into ``dst`` (format chosen by ``dst``'s suffix); returns a report.
+
+    Raises
+    ------
+    BRDFValueError
+        An output suffix that does not fit the input, or (``strict``) an export that
+        Mitsuba can only approximate.
+    """
+    dst = Path(dst)
+    suffix = dst.suffix.lower()
+    if suffix not in OUT_SUFFIXES:
+        raise BRDFValueError(f"OUT must end in {', '.join(OUT_SUFFIXES)}; got {dst.name!r}")
+    start = time.perf_counter()
+    report: dict = {"input": str(src), "output": str(dst)}
+    if suffix in (".xml", ".json"):
+        report.update(_to_mitsuba(src, dst, suffix, strict, measure_error))
+    else:
+        report.update(_to_data(Path(src), dst, suffix, grid, n_theta, n_phi, theta_max_deg,
+                               unmeasured, progress))
+    report["seconds"] = time.perf_counter() - start
+    return report
+
+
+def _to_mitsuba(src, dst: Path, suffix: str, strict: bool, measure_error: bool) -> dict:
+    from .._atomic import atomic_path
+    from ..materials import load
+    from .mitsuba_check import export_error
+    from .mitsuba_export import export_notes, to_mitsuba_dict, write_mitsuba_xml
+
+    material = load(src, what="IN")
+    notes = export_notes(material)
+    if notes and strict:
+        raise BRDFValueError(
+            f"IN: no exact Mitsuba 3 equivalent ({'; '.join(notes)}); drop --strict to "
+            "export the nearest plugin with its measured error")
+    with warnings.catch_warnings():  # the approximations are reported, not warned twice
+        warnings.simplefilter("ignore", BRDFWarning)
+        d = to_mitsuba_dict(material, strict=False)
+        if suffix == ".xml":
+            write_mitsuba_xml(dst, material, strict=False)
+        else:
+            with atomic_path(dst) as tmp:
+                tmp.write_text(json.dumps(d, indent=2), encoding="utf-8")
+    out = {"kind": "mitsuba", "plugin": d.get("type"), "exact": not notes,
+           "approximations": notes}
+    if measure_error:
+        out["error_vs_mitsuba"] = export_error(material, d)
+    return out
+
+
+def _to_data(src: Path, dst: Path, suffix, grid, n_theta, n_phi, theta_max_deg, unmeasured,
+             progress) -> dict:
+    from . import detect_format, load
+    from .merl import MERLMaterial, merl_from_material, write_merl
+
+    kind = detect_format(src)
+    if kind in ("store", "fit", "maps", "measure"):
+        raise BRDFValueError(
+            f"IN {src.name} is already a toolkit HDF5 file ({kind}); convert reads RGL, "
+            "MERL and scan files (use `brdf reduce` to rewrite a store table, "
+            "OUT .xml to export a fit to Mitsuba)")
+    obj = load(src, format=kind)
+    out: dict = {"kind": type(obj).__name__}
+    if suffix == ".binary":
+        if not isinstance(obj, MERLMaterial):
+            if not getattr(getattr(obj, "traits", None), "is_rgb", False):
+                raise BRDFValueError(f"a MERL file holds RGB data; {src.name} is not RGB")
+            obj = merl_from_material(obj, progress=progress)
+        write_merl(dst, obj)
+        out["written"] = [str(dst)]
+        return out
+    if kind == "scan":
+        obj.save(dst)
+        out["written"] = [str(dst)]
+        return out
+    if isinstance(obj, MERLMaterial):
+        table = obj.to_table(unmeasured=unmeasured)
+    else:
+        table = obj.to_table(grid=grid, n_theta=n_theta, n_phi=n_phi,
+                             theta_max=float(np.radians(theta_max_deg)), progress=progress)
+    err = table.provenance.get("resampling_error")
+    if err is not None:
+        out["resampling_error"] = err
+    table.save(dst)
+    out["written"] = [str(dst)]
+    return out
