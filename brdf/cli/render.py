@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 from ._output import add_json_flag, add_quiet_flag, emit
 

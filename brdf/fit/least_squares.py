@@ -8,8 +8,8 @@ never by clipping), with the grouped finite-difference Jacobian of
 
 from __future__ import annotations
 
-import time
 import os
+import time
 from collections.abc import Iterable, Mapping
 from typing import Any
 

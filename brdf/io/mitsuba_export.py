@@ -17,8 +17,9 @@ same with fresnel ``dielectric`` (eta >= 1)       ``roughconductor`` with ``k = 
 
 Mitsuba's ``roughplastic`` (internal scattering between coat and base) and
 ``principled`` (a layered Disney model) match none of our models and are not used
-(``roughplastic`` differed from a fitted Lambert + dielectric GGX by a median 74 %); Schlick Fresnel, Oren-Nayar and the Phong-family
-lobes have no Mitsuba 3 counterpart and raise.
+(``roughplastic`` differed from a fitted Lambert + dielectric GGX by a median 74 %);
+Schlick Fresnel, Oren-Nayar and the Phong-family lobes have no Mitsuba 3 counterpart
+and raise.
 
 Mitsuba's rough conductors use the separable Smith term G1(wi) G1(wo); a model
 fitted with the height-correlated term (our default) is *approximately*

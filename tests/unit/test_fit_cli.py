@@ -48,7 +48,8 @@ def test_summary_line_and_output_file(data_file, tmp_path, capsys):
 
 
 def test_fix_and_init_options(data_file, capsys):
-    rc = main(["fit", str(data_file), "--model", "lambert+ggx:fresnel=conductor", "--fix", "ggx.k=0",
+    rc = main(["fit", str(data_file), "--model", "lambert+ggx:fresnel=conductor",
+               "--fix", "ggx.k=0",
                "--init", "ggx.alpha=0.2", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert out["fixed"] == ["ggx.k"] and out["params"]["ggx.k"] == 0.0

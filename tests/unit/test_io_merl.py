@@ -88,7 +88,8 @@ def test_eval_matches_reference_lookup(merl_file, raw):
     assert np.all(m.eval([0, 0, -1.0], [0, 0, 1.0]) == 0)
     from brdf.materials.rgb import basis  # RGB asked at wavelengths: upsampled spectra
 
-    np.testing.assert_allclose(m.eval(wi[:1], wo[:1], [550.0]), m.eval(wi[:1], wo[:1]) @ basis([550.0]))
+    np.testing.assert_allclose(m.eval(wi[:1], wo[:1], [550.0]),
+                               m.eval(wi[:1], wo[:1]) @ basis([550.0]))
     with pytest.raises(BRDFValueError, match="same number of directions"):
         m.eval(wi[:3], wo[:2])
     np.testing.assert_array_equal(m.measured_at(wi[:5], wo[:5]), np.all(ref[:5] >= 0, axis=1))
