@@ -9,6 +9,10 @@ so
 
     f_r(λ) = R b_R(λ) + G b_G(λ) + B b_B(λ).
 
+The published basis reproduces its primaries under D65 to ~1.3e-3 with colour-science's
+CIE 1931 2° observer at 1 nm; a 3 x 3 correction (within 1.3e-3 of the identity, computed
+once from colour-science) makes that exact, so the round trip below is limited only by
+the band sampling.
 The map is *linear*: it applies to f_r values of any magnitude (a glossy peak of 1e3
 sr^-1), to negative, out-of-gamut values (the RGL files hold some), and it commutes with
 every linear step of the renderer (sums of lobes, lights, interpolation).  Under D65 the
@@ -61,6 +65,32 @@ def check_space(colour_space: str) -> str:
     return colour_space
 
 
+@lru_cache(maxsize=1)
+def _d65_correction() -> np.ndarray:
+    """3 x 3 ``C`` with ``sRGB_D65(basis.T @ C) = I``: the published basis spectra, whose
+    sRGB under D65 is the identity to ~1.3e-3 with colour-science's CIE 1931 2° at 1 nm,
+    combined so that it is the identity to rounding (a linear correction: every
+    property above holds)."""
+    import colour
+
+    msds = colour.recovery.MSDS_BASIS_FUNCTIONS_sRGB_MALLETT2019
+    shape = colour.SpectralShape(380, 780, 1)
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"].copy().align(shape)
+    ill = colour.SDS_ILLUMINANTS["D65"].copy().align(shape)
+    wl = np.arange(380.0, 781.0)
+    grid, vals = np.asarray(msds.wavelengths, float), np.asarray(msds.values, float)
+    white = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+    m = np.empty((3, 3))
+    for k in range(3):
+        sd = colour.SpectralDistribution(dict(zip(wl, np.interp(wl, grid, vals[:, k]),
+                                                  strict=True)))
+        xyz = colour.sd_to_XYZ(sd, cmfs, ill, method="Integration") / 100.0
+        m[:, k] = colour.XYZ_to_RGB(xyz, "sRGB", illuminant=white,
+                                    chromatic_adaptation_transform=None,
+                                    apply_cctf_encoding=False)
+    return np.linalg.inv(m).T  # B = C @ b has sRGB(B_k) = (m @ C.T)[:, k] = e_k
+
+
 @lru_cache(maxsize=8)
 def _to_srgb(colour_space: str) -> np.ndarray:
     """3 x 3 matrix from linear ``colour_space`` RGB to linear sRGB."""
@@ -98,7 +128,7 @@ def basis(wavelengths, colour_space: str = DEFAULT_SPACE) -> np.ndarray:
     grid = np.asarray(msds.wavelengths, dtype=float)
     vals = np.asarray(msds.values, dtype=float)  # (K, 3)
     b = np.stack([np.interp(wl, grid, vals[:, k]) for k in range(3)])  # (3, L) sRGB basis
-    return _to_srgb(colour_space).T @ b
+    return _to_srgb(colour_space).T @ (_d65_correction() @ b)
 
 
 def rgb_to_spectral(rgb, wavelengths, colour_space: str = DEFAULT_SPACE) -> np.ndarray:
