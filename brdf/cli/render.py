@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ._output import add_json_flag, add_quiet_flag, emit
 
@@ -41,6 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plan", action="store_true", help="render everything (no plan)")
     parser.add_argument("--no-compare", action="store_true",
                         help="skip the full reference render (no dE00_vs_full)")
+    parser.add_argument("--reference", metavar="SPEC",
+                        help="also render this material (any --material kind) in the same "
+                             "scene and report the CIEDE2000 between the two images (e.g. the "
+                             "measured file against its fit)")
     parser.add_argument("-o", "--output", required=True, metavar="OUT.exr",
                         help="float32 linear EXR")
     parser.add_argument("--png", metavar="OUT.png", help="also write an sRGB 8-bit PNG")
@@ -140,6 +145,20 @@ def parse_grid(text: str):
     return np.arange(a, b + 0.5 * s, s)
 
 
+def image_delta_e00(a, b) -> dict:
+    """CIEDE2000 statistics between two renders of one scene, over the pixels either lights
+    (relative to the scene's white)."""
+    import numpy as np
+
+    from ..render.pipeline import delta_e00
+
+    xa, xb = a.xyz.reshape(-1, 3), b.xyz.reshape(-1, 3)
+    lit = (xa[:, 1] > 0) | (xb[:, 1] > 0)
+    de = delta_e00(xa[lit], xb[lit], a.white_xyz) if lit.any() else np.zeros(0)
+    q = (lambda p: float(np.percentile(de, p))) if de.size else (lambda p: 0.0)
+    return {"median": q(50), "p95": q(95), "max": q(100), "pixels": int(de.size)}
+
+
 def run(args: argparse.Namespace) -> int:
     from ..render import default_scene, render, write_exr, write_png, write_spectral_exr
 
@@ -167,6 +186,17 @@ def run(args: argparse.Namespace) -> int:
         write_spectral_exr(args.spectral, report.spectral, report.wavelengths_used, meta)
     payload = {"path": str(args.output), "png": args.png, "spectral": args.spectral,
                **report.to_dict()}
+    versus = ""
+    if args.reference:
+        ref = load(args.reference, what="--reference")
+        ref_scene = default_scene(ref, lights, ambient=ambient, width=width, height=height)
+        _, ref_report = render(ref_scene, wavelengths=parse_grid(args.wavelengths),
+                               observer=args.observer, space=args.space, white_balance=wb,
+                               plan=not args.no_plan, compare_full=False, progress=False)
+        payload["dE00_vs_reference"] = de = image_delta_e00(report, ref_report)
+        payload["reference"] = args.reference
+        versus = (f", dE00 vs {Path(args.reference).name}: median {de['median']:.3g}, "
+                  f"p95 {de['p95']:.3g}, max {de['max']:.3g}")
     payload["size"] = [width, height]
     payload["wavelengths_used"] = report.wavelengths_used.tolist()
     de = report.dE00_vs_full
@@ -174,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
         f"rendered {width}x{height} -> {args.output}: {report.wavelengths_used.size}/"
         f"{report.wavelengths.size} bands, {len(report.lights_used)}/{len(lights)} lights, "
         f"{len(report.left_out)} item(s) left out, {report.seconds:.3f} s"
-        + (f", dE00 vs full max {de['max']:.3g}" if de else "")
+        + (f", dE00 vs full max {de['max']:.3g}" if de else "") + versus
     )
     emit(args, summary, payload)
     return 0
