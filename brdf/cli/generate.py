@@ -22,7 +22,9 @@ HELP = "simulate a goniometer campaign (model or table -> measurement dataset .h
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     src = parser.add_mutually_exclusive_group(required=True)
-    src.add_argument("--model", help="model name (brdf.models.available())")
+    src.add_argument("--model", metavar="SPEC",
+                     help="the true material: a model spec as for brdf fit "
+                          "(ggx, lambert:albedo=0.3+ggx:alpha=0.1, JSON, a fit result)")
     src.add_argument("--table", help="a store table .h5 to measure instead of a model")
     parser.add_argument("--param", action="append", default=[], metavar="K=V",
                         help="model parameter or option (repeatable), e.g. alpha=0.2")
@@ -57,11 +59,14 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     if args.model is not None:
-        from .. import models
+        from ..materials import model_of
 
         params = {k: specs.parse_value(v) for k, v in
                   specs.parse_pairs(args.param, "--param").items()}
-        source = models.create(args.model, **params)
+        source = model_of(args.model, what="--model")
+        if params:
+            source = source.with_values(**params) if set(params) <= set(source.values) \
+                else model_of({**source.to_dict(), **params}, what="--param")
     else:
         from .. import store
 

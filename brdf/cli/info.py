@@ -68,6 +68,35 @@ def _merl(m) -> tuple[str, dict]:
             f"{100 * info['unmeasured_fraction']:.1f} % not measured"), info
 
 
+def _fits(path: str) -> tuple[str, dict]:
+    import h5py
+
+    from ..fit.result import load_result
+
+    with h5py.File(path, "r") as f:
+        names = sorted(f.get("fits", {}))
+    rows = []
+    for n in names:
+        r = load_result(path, n)
+        rows.append({"name": n, "model": r.model_name, "fresnel": r.fresnel,
+                     "channels": list(r.channels), "bands": None if r.wavelengths is None
+                     or r.channels else int(r.wavelengths.size), "rmse": r.rmse,
+                     "converged": r.converged, "material": r.traits.to_dict()})
+    def kind(r):
+        return "RGB" if r["channels"] else f"{r['bands']} bands" if r["bands"] else "grey"
+
+    text = f"fit results: {len(rows)} fit(s): " + "; ".join(
+        f"{r['name']} ({kind(r)}, rmse {r['rmse']:.4g}, "
+        f"{'converged' if r['converged'] else 'NOT CONVERGED'})" for r in rows)
+    return text, {"fits": rows}
+
+
+def _maps(m) -> tuple[str, dict]:
+    s = m.summary()
+    return (f"per-texel maps of {m.model.get('type')}: {s['nx']} x {s['ny']} texels, "
+            f"{s['fitted']} fitted, {s['converged']} converged", s)
+
+
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -82,9 +111,11 @@ def run(args: argparse.Namespace) -> int:
         kind = "store"  # the store reader says precisely what is wrong with the file
     if kind == "store":
         text, info = _store(args.file)
+    elif kind == "fit":
+        text, info = _fits(args.file)
     else:
         obj = io.load(args.file, format=kind)
-        text, info = {"rgl": _rgl, "merl": _merl}.get(kind, _dataset)(obj)
+        text, info = {"rgl": _rgl, "merl": _merl, "maps": _maps}.get(kind, _dataset)(obj)
     info = {"path": args.file, "format": kind, "file_bytes": os.path.getsize(args.file), **info}
     emit(args, f"{args.file}: {text} ({info['file_bytes'] / 2**20:.1f} MiB on disk)", info)
     return 0
