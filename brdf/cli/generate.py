@@ -59,14 +59,19 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     if args.model is not None:
-        from ..materials import model_of
+        from ..materials import model_dict, model_of
 
         params = {k: specs.parse_value(v) for k, v in
                   specs.parse_pairs(args.param, "--param").items()}
         source = model_of(args.model, what="--model")
-        if params:
-            source = source.with_values(**params) if set(params) <= set(source.values) \
-                else model_of({**source.to_dict(), **params}, what="--param")
+        if params and source.name != "sum":  # a lone lobe: --param may set options too
+            from pathlib import Path
+
+            from_file = Path(args.model.partition("#")[0]).is_file()  # a fit result
+            base = source.to_dict() if from_file else model_dict(args.model, what="--model")
+            source = model_of({**base, **params}, what="--param")
+        elif params:  # a sum: prefixed parameter values (ggx.alpha=0.2)
+            source = source.with_values(**params)
     else:
         from .. import store
 
