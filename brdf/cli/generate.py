@@ -25,7 +25,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--model", metavar="SPEC",
                      help="the true material: a model spec as for brdf fit "
                           "(ggx, lambert:albedo=0.3+ggx:alpha=0.1, JSON, a fit result)")
-    src.add_argument("--table", help="a store table .h5 to measure instead of a model")
+    src.add_argument("--table", metavar="FILE",
+                     help="a tabulated or measured material to measure instead of a model: a "
+                          "store table (spectral or RGB), an RGL .bsdf, a MERL .binary, a "
+                          "fit result or texel maps (RGB is upsampled to spectra)")
     parser.add_argument("--param", action="append", default=[], metavar="K=V",
                         help="model parameter or option (repeatable), e.g. alpha=0.2")
     parser.add_argument("--plan", default="grid",
@@ -73,13 +76,13 @@ def run(args: argparse.Namespace) -> int:
         elif params:  # a sum: prefixed parameter values (ggx.alpha=0.2)
             source = source.with_values(**params)
     else:
-        from .. import store
-
         if args.param:
             from ..errors import BRDFValueError
 
             raise BRDFValueError("--param applies to --model, not to --table")
-        source = measure.as_source(store.open(args.table))
+        from ..materials import load
+
+        source = measure.as_source(load(args.table, what="--table"))
         source.description["file"] = str(args.table)
     plan = specs.plan_from_spec(args.plan, specs.parse_pairs(args.plan_param, "--plan-param"))
     noise = specs.noise_from_spec(args.noise)

@@ -122,29 +122,23 @@ def _model_source(model: Any) -> Source:
     return Source(fn, model.to_dict())
 
 
-def _table_source(table: Any) -> Source:
-    names = tuple(a.name for a in table.axes)
-    spatial = "x" in names or "y" in names
+def _material_source(material: Any) -> Source:
+    """Any material of :mod:`brdf.materials` (a store table, an RGL / MERL file, a fit):
+    its traits say whether it needs positions; RGB materials are upsampled to spectra."""
+    spatial = material.traits.spatially_varying
 
     def fn(wi, wo, wl, pos):
-        x = y = None
+        kw = {}
         if spatial:
             if pos is None:
-                raise BRDFValueError("the table has x/y axes: the plan needs positions")
-            x, y = pos[:, 0], pos[:, 1]
-        if wl is None or "wavelength" not in names:
-            out = table.eval(wi, wo, None, x, y)
-            return out if wl is None else np.repeat(out[:, None], wl.size, axis=1)
-        k = wl.size
-        rep = (lambda a: None if a is None else np.repeat(a, k))  # noqa: E731
-        out = table.eval(np.repeat(wi, k, axis=0), np.repeat(wo, k, axis=0),
-                         np.tile(wl, wi.shape[0]), rep(x), rep(y))
-        return out.reshape(wi.shape[0], k)
+                raise BRDFValueError("the material varies over the surface: the plan needs "
+                                     "positions (plan.at_positions(x, y))")
+            kw = {"x": pos[:, 0], "y": pos[:, 1]}
+        return material.eval(wi, wo, wl, **kw)
 
-    desc = {"type": "table", "axes": list(names), "quantity": table.quantity,
-            "provenance": getattr(table, "provenance", {})}
-    if table.quantity != "brdf":
-        raise BRDFValueError(f"a table source must hold quantity 'brdf'; got {table.quantity!r}")
+    to_dict = getattr(material, "to_dict", None)
+    desc = to_dict() if callable(to_dict) else {"type": type(material).__name__}
+    desc.setdefault("traits", material.traits.to_dict())
     return Source(fn, desc, spatial)
 
 
@@ -167,7 +161,8 @@ def _sv_source(sv: SpatiallyVarying) -> Source:
 
 
 def as_source(obj: Any, description: Mapping[str, Any] | None = None) -> Source:
-    """Wrap a model, model dict, store table, :class:`SpatiallyVarying` or callable.
+    """Wrap a model, model dict, any material (store table, RGL / MERL file, fit result),
+    :class:`SpatiallyVarying` or callable.
 
     Raises
     ------
@@ -182,10 +177,12 @@ def as_source(obj: Any, description: Mapping[str, Any] | None = None) -> Source:
         from .. import models
 
         return _model_source(models.from_dict(dict(obj)))
-    if hasattr(obj, "axes") and hasattr(obj, "eval") and hasattr(obj, "quantity"):
-        return _table_source(obj)
-    if hasattr(obj, "eval") and hasattr(obj, "to_dict"):
-        return _model_source(obj)
+    from ..materials import Traits, as_material
+
+    if hasattr(obj, "eval") and hasattr(obj, "params") and hasattr(obj, "to_dict"):
+        return _model_source(obj)  # an analytic model: its dict is the ground truth
+    if isinstance(getattr(obj, "traits", None), Traits):  # any other material
+        return _material_source(as_material(obj))
     if callable(obj):
         desc = dict(description or {"type": "callable",
                                     "name": getattr(obj, "__name__", repr(obj))})
