@@ -12,13 +12,43 @@ Sub-packages, in data-flow order:
 
 Spectral quantities (lights, observers, colour) live in the sibling package
 :mod:`spectra`.
+
+Importing :mod:`brdf` imports none of them (``brdf --version`` stays instant):
+``brdf.fit`` and the others load on first attribute access (PEP 562), and
+``brdf.__version__`` is read from the installed metadata when first asked for.
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from __future__ import annotations
 
-try:
-    __version__ = version("brdf-toolkit")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+from ._jit import configure_cache
 
-__all__ = ["__version__"]
+configure_cache()  # before any sub-module imports numba: the kernels' on-disk cache
+
+_SUBMODULES = ("bench", "checks", "demo", "errors", "fit", "geometry", "io", "measure",
+                "models", "render", "store")
+
+__all__ = ["__version__", *_SUBMODULES]
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("brdf-toolkit")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        return "0.0.0+unknown"
+
+
+def __getattr__(name: str):
+    if name == "__version__":
+        value = globals()["__version__"] = _version()
+        return value
+    if name in _SUBMODULES:
+        from importlib import import_module
+
+        return import_module(f"{__name__}.{name}")  # binds the attribute as a side effect
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

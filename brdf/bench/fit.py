@@ -87,7 +87,7 @@ def _rows(comp, dataset: str, loss: str, truth=None, test=None, wavelengths=None
 def measure(quick: bool = False, progress: bool = False) -> dict:
     """Run measurement 4 and return its record (:mod:`brdf.bench._schema`)."""
     from ..fit import compare
-    from ..fit.compare import pareto_front
+    from ..fit.comparison import pareto_front
 
     names = QUICK_MODELS if quick else _all_models()
     losses = ["wls", "l2"] if quick else ["wls", "l2", "log", "relative"]

@@ -39,7 +39,9 @@ def run(args: argparse.Namespace) -> int:
 
 def script_main(argv: list[str] | None = None, only: str | None = None) -> int:
     """The body of ``scripts/bench*.py``: this command's options, ``only`` preset."""
-    parser = argparse.ArgumentParser(description=HELP)
+    from . import Parser
+
+    parser = Parser(description=HELP)  # usage errors: one line, exit 1, as in brdf bench
     add_arguments(parser)
     args = parser.parse_args(argv)
     if only is not None:

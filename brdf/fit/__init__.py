@@ -6,56 +6,46 @@ Public entry points
   bounded least squares (:func:`scipy.optimize.least_squares`, ``trf``) with a
   change of variables, robust initialisation and standard errors; returns a
   :class:`FitResult` (``report()``, ``to_dict()``, ``save()``).
-- :func:`compare`: fit several models to one dataset; error vs fit time vs
-  evaluation time, the Pareto front as text, JSON and a PNG plot.
+- :func:`compare` (module :mod:`brdf.fit.comparison`): fit several models to one
+  dataset; error vs fit time vs evaluation time, the Pareto front as text, JSON
+  and a PNG plot.
 - :func:`load_result`: read a stored fit back.
 - :data:`LOSSES`: ``wls``, ``l2``, ``cosine``, ``log``, ``cbrt``, ``relative``.
+- :func:`sample`: Bayesian estimation with emcee.
 
-``brdf.fit.sample`` (Bayesian estimation with emcee) lives in its own module,
-imported on first use.
+Every name is imported on first use (PEP 562), so ``import brdf.fit.losses``
+(the CLI's option list) does not import scipy, numba or emcee.
 """
 
 from __future__ import annotations
 
-from .compare import Comparison, compare
-from .data import FitData, as_fit_data
-from .least_squares import fit, resolve_model
-from .losses import LOSSES
-from .result import FitResult, load_result
+from importlib import import_module
+
+# public name -> the module that defines it
+_WHERE = {
+    "fit": "least_squares",
+    "resolve_model": "least_squares",
+    "compare": "comparison",
+    "Comparison": "comparison",
+    "FitData": "data",
+    "as_fit_data": "data",
+    "LOSSES": "losses",
+    "FitResult": "result",
+    "load_result": "result",
+    "sample": "mcmc",
+}
 
 __all__ = ["fit", "compare", "Comparison", "FitResult", "load_result", "LOSSES", "FitData",
-           "as_fit_data", "resolve_model"]
-
-
-# brdf.fit.sample (Bayesian estimation, owned by another module) is exported here when it
-# exists.  Importing the function binds the package attribute ``sample`` to it (not to
-# the sub-module of the same name).  An import error inside that module must not break
-# least-squares fitting: it is raised when ``brdf.fit.sample`` is used, not here.
-
-
-def _load_sample():
-    from importlib import import_module
-
-    for mod in ("sample", "mcmc"):
-        try:
-            m = import_module(f"{__name__}.{mod}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"{__name__}.{mod}":
-                continue
-            raise
-        if hasattr(m, "sample"):
-            return m.sample
-    raise AttributeError("brdf.fit.sample is not available (no brdf.fit.sample/mcmc module)")
-
-
-try:
-    sample = _load_sample()
-    __all__.append("sample")
-except (ImportError, AttributeError):
-    pass
+           "as_fit_data", "resolve_model", "sample"]
 
 
 def __getattr__(name: str):
-    if name == "sample":
-        return _load_sample()  # raises the real error of the Bayesian module
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(f".{_WHERE[name]}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -28,11 +28,14 @@ argument at ``-1 + 1e-12`` (never reached by physical data), the cube root is od
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import BRDFValueError
-from .data import FitData
+
+if TYPE_CHECKING:  # for the annotations only: brdf fit --help imports this module
+    from .data import FitData
 
 __all__ = ["LOSSES", "default_loss", "check_loss", "residuals", "metrics"]
 

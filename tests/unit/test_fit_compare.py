@@ -14,7 +14,7 @@ from hypothesis.extra.numpy import arrays
 from brdf import models
 from brdf.errors import BRDFValueError
 from brdf.fit import compare
-from brdf.fit.compare import pareto_front
+from brdf.fit.comparison import pareto_front
 from brdf.fit.synthetic import lobe_plan, noisy
 
 
