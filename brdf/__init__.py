@@ -25,7 +25,7 @@ from ._jit import configure_cache
 configure_cache()  # before any sub-module imports numba: the kernels' on-disk cache
 
 _SUBMODULES = ("bench", "checks", "demo", "errors", "fit", "geometry", "io", "measure",
-                "models", "render", "store")
+               "models", "render", "store", "timestamps")
 
 __all__ = ["__version__", *_SUBMODULES]
 

@@ -28,6 +28,7 @@ import numpy as np
 
 __all__ = [
     "TWO_PI",
+    "stable_tangent",
     "wrap_angle",
     "fold_angle",
     "spherical_to_direction",
@@ -222,3 +223,24 @@ def directions_to_isotropic(wi, wo):
 def isotropic_to_directions(theta_i, theta_o, phi_d):
     """Representative ``(wi, wo)`` of isotropic coordinates, with φi = 0."""
     return spherical_to_direction(theta_i, 0.0), spherical_to_direction(theta_o, phi_d)
+
+
+def stable_tangent(n: np.ndarray) -> np.ndarray:
+    """A unit tangent orthogonal to unit normals ``n`` (..., 3), with no singularity.
+
+    The branch-free construction of Duff et al. 2017 ("Building an Orthonormal
+    Basis, Revisited", JCGT 6(1)): exact orthonormality for every normal,
+    including n = (0, 0, -1) where the older Frisvad form divides by zero.
+
+    Examples
+    --------
+    >>> t = stable_tangent(np.array([[0.0, 0.0, -1.0]]))
+    >>> bool(abs(t @ np.array([0.0, 0.0, -1.0]))[0] < 1e-15)
+    True
+    """
+    n = np.asarray(n, dtype=float)
+    x, y, z = n[..., 0], n[..., 1], n[..., 2]
+    sign = np.where(z >= 0.0, 1.0, -1.0)
+    a = -1.0 / (sign + z)
+    b = x * y * a
+    return np.stack([1.0 + sign * x * x * a, sign * b, -sign * x], axis=-1)

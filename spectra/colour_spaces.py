@@ -17,7 +17,7 @@ from typing import Any
 import colour
 import numpy as np
 
-from brdf._checks import as_float_array
+from brdf.checks import as_float_array
 from brdf.errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 
 from .spectrum import Spectrum

@@ -11,7 +11,7 @@ from typing import Any
 import colour
 import numpy as np
 
-from brdf._checks import check_in_range
+from brdf.checks import check_in_range
 from brdf.errors import BRDFValueError
 
 from .spectrum import Spectrum, as_wavelengths

@@ -19,7 +19,7 @@ from typing import Any
 import colour
 import numpy as np
 
-from brdf._checks import as_float_array, check_in_range
+from brdf.checks import as_float_array, check_in_range
 from brdf.errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 
 from ._cache import bound_colour_caches, register

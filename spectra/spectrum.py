@@ -14,7 +14,7 @@ from colour.algebra import (
     SpragueInterpolator,
 )
 
-from brdf._checks import as_float_array, check_strictly_increasing, describe
+from brdf.checks import as_float_array, check_strictly_increasing, describe
 from brdf.errors import BRDFTypeError, BRDFValueError
 
 from ._interp import interp1d, resolve_method

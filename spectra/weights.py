@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from brdf._checks import as_float_array, check_finite
+from brdf.checks import as_float_array, check_finite
 from brdf.errors import BRDFValueError, BRDFWarning
 
 from ._cache import bound_colour_caches, register

@@ -33,7 +33,6 @@ Blocks are ranges of the flat texel index ``ix * ny + iy``: block ``b`` holds
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import os
 from dataclasses import dataclass, field
@@ -44,6 +43,7 @@ import numpy as np
 
 from .._atomic import atomic_path
 from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError, BRDFValueError
+from ..timestamps import utc_now as _now
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "STATUS", "NOT_RUN", "NO_DATA", "FAILED", "create",
            "MapsWriter", "TexelMaps", "load_maps", "read_meta"]
@@ -72,10 +72,6 @@ MCMC_FIELDS = {
 }
 _UNITS = {"cost": "loss units", "rmse": "sr^-1", "fit_seconds": "s", "params": "natural",
           "stderr": "natural"}
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat()
 
 
 def flat_pieces(lo: int, hi: int, ny: int):

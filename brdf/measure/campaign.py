@@ -35,7 +35,8 @@ import numpy as np
 
 from .. import __version__
 from ..errors import BRDFTypeError, BRDFValueError, BRDFWarning
-from .dataset import FLAG_BELOW_HORIZON, Dataset, _now
+from ..timestamps import utc_now
+from .dataset import FLAG_BELOW_HORIZON, Dataset
 from .instrument import Instrument
 from .noise import NoiseModel, as_noise
 from .plans import Plan
@@ -233,7 +234,7 @@ def simulate(source: Any, plan: Plan, instrument: Instrument | None = None,
                      n_dropped=n_planned - len(plan)),
         "seed": seed_record,
         "toolkit_version": __version__,
-        "created": _now(),
+        "created": utc_now(),
         "generator": "brdf.measure.simulate",
         "sigma": ("standard uncertainty (k=1): counting noise, dark and stray-light "
                   "corrections" + (", arm/sample jitter" if use_ang else "")

@@ -28,7 +28,6 @@ The HDF5 layout (``schema_version`` 1) is documented in
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import os
 from collections.abc import Mapping
@@ -49,10 +48,6 @@ FLAG_BELOW_HORIZON = 2  #: part of the aperture fell below the sample's horizon
 _QUANTITIES = ("brdf", "brdf_cos", "reflectance_factor")
 _UNITS = {"brdf": "sr^-1", "brdf_cos": "sr^-1", "reflectance_factor": "1"}
 _ANGLE_AXES = ("theta_i", "phi_i", "theta_o", "phi_o", "x", "y")
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat()
 
 
 class Dataset:

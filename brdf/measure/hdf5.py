@@ -15,7 +15,8 @@ import numpy as np
 from .. import __version__
 from .._atomic import atomic_path
 from ..errors import BRDFFileNotFoundError, BRDFFormatError
-from .dataset import FORMAT, SCHEMA_VERSION, Dataset, _now
+from ..timestamps import utc_now as _now
+from .dataset import FORMAT, SCHEMA_VERSION, Dataset
 
 __all__ = ["write", "read"]
 

@@ -14,32 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import stable_tangent
 from .scene import Plane, Scene, Sphere, SwatchGrid
 
-__all__ = ["Hits", "intersect", "occluded", "stable_tangent", "to_local"]
+__all__ = ["Hits", "intersect", "occluded", "to_local"]
 
 _EPS = 1e-9
-
-
-def stable_tangent(n: np.ndarray) -> np.ndarray:
-    """A unit tangent orthogonal to unit normals ``n`` (..., 3), with no singularity.
-
-    The branch-free construction of Duff et al. 2017 ("Building an Orthonormal
-    Basis, Revisited", JCGT 6(1)): exact orthonormality for every normal,
-    including n = (0, 0, -1) where the older Frisvad form divides by zero.
-
-    Examples
-    --------
-    >>> t = stable_tangent(np.array([[0.0, 0.0, -1.0]]))
-    >>> bool(abs(t @ np.array([0.0, 0.0, -1.0]))[0] < 1e-15)
-    True
-    """
-    n = np.asarray(n, dtype=float)
-    x, y, z = n[..., 0], n[..., 1], n[..., 2]
-    sign = np.where(z >= 0.0, 1.0, -1.0)
-    a = -1.0 / (sign + z)
-    b = x * y * a
-    return np.stack([1.0 + sign * x * x * a, sign * b, -sign * x], axis=-1)
 
 
 @dataclass

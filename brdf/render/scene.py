@@ -98,7 +98,7 @@ class Plane:
         self.point = _point(self.point, "plane.point")
         self.normal = unit_vector(self.normal, "plane.normal")
         if self.tangent is None:
-            from .intersect import stable_tangent
+            from ..geometry import stable_tangent
 
             self.tangent = stable_tangent(self.normal[None])[0]
         else:

@@ -1,0 +1,94 @@
+"""numba kernels are cached on disk: every @njit says cache=True, a new process loads
+them instead of compiling, and a read-only install still finds a cache folder."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import pkgutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+import pytest
+from numba.core.caching import NullCache
+
+import brdf
+import spectra
+from brdf._jit import fallback_cache_dir
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _dispatchers():
+    for pkg in (brdf, spectra):
+        for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."):
+            if info.name.endswith("__main__"):
+                continue
+            module = importlib.import_module(info.name)
+            for name, obj in vars(module).items():
+                if (isinstance(obj, numba.core.dispatcher.Dispatcher)
+                        and obj.py_func.__module__ == module.__name__):
+                    yield f"{module.__name__}.{name}", obj
+
+
+@pytest.mark.slow  # imports every module of brdf and spectra (4-6 s)
+def test_every_kernel_is_cached_on_disk():
+    found = dict(_dispatchers())
+    assert "brdf.models.kernels.mf_spectral" in found and "spectra._matmul._kernel" in found
+    uncached = [name for name, d in found.items() if isinstance(d._cache, NullCache)]
+    assert uncached == [], f"@njit without cache=True: {uncached}"
+
+
+def _yes(path: Path) -> bool:
+    return True
+
+
+def _no(path: Path) -> bool:
+    return False
+
+
+def test_fallback_only_where_numba_has_no_writable_folder(tmp_path):
+    pkg = tmp_path / "brdf"
+    env = {"XDG_CACHE_HOME": str(tmp_path / "cache")}
+    assert fallback_cache_dir(pkg, env, _yes) is None  # beside the source
+    only_user = lambda p: p == tmp_path / "cache" / "numba"  # noqa: E731
+    assert fallback_cache_dir(pkg, env, only_user) is None  # numba's user folder
+    path = fallback_cache_dir(pkg, env, _no)  # read-only install, read-only home
+    assert path is not None and "brdf-toolkit-numba" in path
+    assert fallback_cache_dir(pkg, {**env, "NUMBA_CACHE_DIR": "/x"}, _no) is None  # user's
+
+
+def test_writable_check_follows_missing_folders_up(tmp_path):
+    from brdf._jit import _writable
+
+    assert _writable(tmp_path / "a" / "b" / "__pycache__")  # created on demand by numba
+    (tmp_path / "file").write_text("")
+    assert not _writable(tmp_path / "file" / "__pycache__")  # a file is no folder
+
+
+_PROBE = """
+import json, numpy as np
+from brdf.models import create, kernels
+m = create("ggx", alpha=0.3, eta=[0.2, 1.1], k=[3.9, 2.6])
+wi = np.array([[0.0, 0.0, 1.0]] * 4); wo = np.array([[0.6, 0.0, 0.8]] * 4)
+m.eval(wi, wo, np.array([450.0, 650.0]))
+d = kernels.mf_spectral_serial
+print(json.dumps([sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]))
+"""
+
+
+@pytest.mark.slow
+def test_a_new_process_loads_the_kernels_instead_of_compiling(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", _PROBE], cwd=ROOT, env=env, check=True,
+                             capture_output=True, text=True).stdout
+        return json.loads(out.strip().splitlines()[-1])
+
+    assert run() == [0, 1]  # first ever run: compiled, and written to the cache
+    assert any((tmp_path / "numba").rglob("*.nbi"))
+    assert run() == [1, 0]  # a new process: loaded from disk, nothing compiled
