@@ -21,17 +21,8 @@ import numpy as np
 
 import spectra
 from brdf import models
+from brdf.bench.render import scene_under_test  # the suite's headline scene
 from brdf.render import DirectionalLight, default_scene, delta_e00, render
-
-
-def scene_under_test(size: int):
-    eta = spectra.Spectrum(np.arange(400.0, 701.0, 50.0), np.linspace(0.2, 1.2, 7))
-    material = models.create("lambert", albedo=0.3) + models.create("ggx", alpha=0.15, eta=eta,
-                                                                    fresnel="dielectric")
-    lights = [DirectionalLight("D65", 1.0, (0.4, 0.5, 1.0)),
-              DirectionalLight("A", 0.6, (-1.0, 0.2, 0.6)),
-              DirectionalLight("FL11", 0.4, (0.1, -1.0, 0.5))]
-    return default_scene(material, lights, width=size, height=size)
 
 
 def plan_cases(size: int) -> list[dict]:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 
@@ -32,9 +31,12 @@ from ._schema import make_entry, series
 from ._timing import interleaved
 
 __all__ = ["measure", "directions", "optical_constants", "wavelength_grid",
-           "numpy_ggx_conductor", "run_mitsuba", "LLVM"]
+           "numpy_ggx_conductor", "run_mitsuba", "LLVM", "LLVM_HINT"]
 
-LLVM = "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1"
+LLVM = "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1"  # Debian's libllvm19 (../shared/PEERS.md)
+#: what to install when Mitsuba's llvm variants cannot run (library code never installs it)
+LLVM_HINT = ("install Debian's libllvm19 (apt-get install -y libllvm19) or point "
+             "DRJIT_LIBLLVM_PATH at a libLLVM >= 16")
 ALPHA = 0.2
 SEED = 1
 
@@ -88,14 +90,17 @@ def numpy_ggx_conductor(wi, wo, alpha, eta, k, separable: bool = False):
 
 
 def run_mitsuba(cases: list[dict], threads: int, repeat: int, *, n_check: int = 2000,
-                check_l: int = 31, timeout: float = 120.0, allow_install: bool = True) -> dict:
-    """Time Mitsuba 3 in a subprocess; ``{"status": "present", ...}`` or ``"absent: why"``."""
-    if not os.path.exists(LLVM) and allow_install and shutil.which("apt-get"):
-        subprocess.run(["apt-get", "install", "-y", "libllvm19"], capture_output=True,
-                       check=False, timeout=300)
-    if not os.path.exists(LLVM):
-        return {"status": f"absent: {LLVM} not found (apt-get install -y libllvm19)"}
-    env = dict(os.environ, DRJIT_LIBLLVM_PATH=os.environ.get("DRJIT_LIBLLVM_PATH", LLVM))
+                check_l: int = 31, timeout: float = 120.0) -> dict:
+    """Time Mitsuba 3 in a subprocess; ``{"status": "present", ...}`` or ``"absent: why"``.
+
+    Dr.Jit's llvm variants need libLLVM >= 16: ``DRJIT_LIBLLVM_PATH`` when set, else
+    :data:`LLVM`.  Where neither is there the peer is reported absent, with what to
+    install (:data:`LLVM_HINT`); nothing is installed from here.
+    """
+    llvm = os.environ.get("DRJIT_LIBLLVM_PATH") or LLVM
+    if not os.path.exists(llvm):
+        return {"status": f"absent: {llvm} not found; {LLVM_HINT}"}
+    env = dict(os.environ, DRJIT_LIBLLVM_PATH=llvm)
     req = {"cases": cases, "alpha": ALPHA, "threads": threads, "repeat": repeat, "seed": SEED,
            "n_check": n_check, "check_L": check_l}
     try:

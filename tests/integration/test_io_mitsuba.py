@@ -12,12 +12,12 @@ import warnings
 import numpy as np
 import pytest
 
+from brdf import models
 from brdf.errors import BRDFValueError, BRDFWarning
 from brdf.io.mitsuba_export import to_mitsuba_dict, to_mitsuba_xml, write_mitsuba_xml
 from tests.conftest import random_hemisphere
 
 mi = pytest.importorskip("mitsuba")
-models = pytest.importorskip("brdf.models")
 pytestmark = pytest.mark.mitsuba
 
 RGB = np.array([600.0, 550.0, 450.0])  # wavelengths that index 3-vector parameters

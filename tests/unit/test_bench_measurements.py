@@ -59,8 +59,13 @@ def test_corner_gather_sums_the_eight_corner_rows():
 
 def test_mitsuba_absent_is_reported_not_zero(monkeypatch):
     monkeypatch.setattr(bm, "LLVM", "/nonexistent/libLLVM.so")
-    out = bm.run_mitsuba([{"n": 10, "L": 4}], 1, 1, allow_install=False)
+    monkeypatch.delenv("DRJIT_LIBLLVM_PATH", raising=False)
+    calls = []
+    monkeypatch.setattr(bm.subprocess, "run", lambda *a, **k: calls.append(a))
+    out = bm.run_mitsuba([{"n": 10, "L": 4}], 1, 1)
     assert out["status"].startswith("absent") and "results" not in out
+    assert "/nonexistent/libLLVM.so" in out["status"] and "libllvm19" in out["status"]
+    assert calls == []  # no package manager, no worker: the peer is just reported absent
 
 
 @pytest.mark.slow

@@ -97,7 +97,6 @@ def test_noise_free_dataset_from_measure(tmp_path, capsys):
 
 
 def test_measured_rgl_file_is_sampled(shared_data, capsys):
-    pytest.importorskip("brdf.io.resample")
     path = shared_data / "rgl" / "paper_white_rgb.bsdf"
     rc = main(["fit", str(path), "--model", "lambert", "--samples", "1500", "--json"])
     out = json.loads(capsys.readouterr().out)

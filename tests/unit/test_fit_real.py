@@ -7,14 +7,13 @@ green channel must find it, and a glossy lobe must not make the fit worse.
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
+from brdf import io
 from brdf.fit import compare, fit
+from brdf.io import resample
 
 
 def test_paper_white_albedo(shared_data):
-    io = pytest.importorskip("brdf.io")
-    resample = pytest.importorskip("brdf.io.resample")
     mat = io.load(shared_data / "rgl" / "paper_white_rgb.bsdf")
     data = resample.random_samples(mat, 2000, channel="G", seed=0)
     res = fit("lambert", data)

@@ -19,12 +19,6 @@ from brdf.fit.synthetic import WAVELENGTHS_RGB, lobe_plan, material_model, merl_
 ABC = "fits/merl_abc_low2012_from_dj_brdf.csv"
 
 
-def need(*names):
-    missing = [n for n in names if n not in models.available()]
-    if missing:
-        pytest.skip(f"models {missing} are not in brdf.models yet")
-
-
 def rel_errors(found: dict, true: dict) -> dict:
     return {k: float(np.max(np.abs(np.asarray(found[k]) / np.asarray(true[k]) - 1)))
             for k in true}
@@ -52,7 +46,6 @@ def check(true, start, n=800, width=0.1, seed=0, wavelengths=None, tol=1e-6, **k
      {"type": "beckmann", "fresnel": "dielectric"}),
 ])
 def test_single_models_from_defaults(name, params, start):
-    need(name)
     true = models.create(name, **params)
     width = np.sqrt(2 / params["exponent"]) if "exponent" in params else params.get("alpha", 0.3)
     check(true, start, width=width)
@@ -106,7 +99,6 @@ def test_property_lambert_ggx_recovered_anywhere_in_range(albedo, log_alpha, f0,
 
 # ------------------------------------------------------------------ stiff cases
 def test_stiff_blinn_phong_exponent_1e4():
-    need("blinn_phong")
     true = models.create("blinn_phong", kd=0.2, ks=0.5, exponent=1e4)
     res = check(true, "blinn_phong", n=1000, width=np.sqrt(2 / 1e4), seed=1)
     assert res.init["grid"]["exponent"][2] >= 20  # the log grid spans 1..1e6

@@ -340,7 +340,8 @@ def test_random_samples_feed_a_fit(tmp_path):
     assert np.all(data["wi"][:, 2] >= np.cos(np.radians(80)) - 1e-12)
     with pytest.raises(BRDFValueError, match="channel"):
         random_samples(mat, 10, channel="X")
-    fit = pytest.importorskip("brdf.fit")
+    from brdf import fit
+
     result = fit.fit("lambert", data, loss="l2")
     assert result.converged
     # least squares of a constant f = albedo / pi: the mean of the samples (closed form)

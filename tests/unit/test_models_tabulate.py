@@ -5,10 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brdf import models
+from brdf import models, store
 from brdf.geometry import half_diff_to_directions, isotropic_to_directions
-
-store = pytest.importorskip("brdf.store", reason="brdf.store (the store module) is missing")
 
 
 def test_tabulate_isotropic_spectral():

@@ -11,9 +11,9 @@ import pytest
 
 from brdf.cli import main
 from brdf.errors import BRDFFormatError, BRDFValueError
+from brdf.geometry import stable_tangent
 from brdf.render import read_exr, read_spectral_exr, to_display, write_exr, write_png
 from brdf.render.images import spectral_channel_name, write_spectral_exr
-from brdf.geometry import stable_tangent
 
 pytestmark = pytest.mark.filterwarnings("ignore::colour.utilities.ColourRuntimeWarning")
 

@@ -4,7 +4,6 @@ kind; bad input gives one clear error."""
 from __future__ import annotations
 
 import sys
-import time
 
 import h5py
 import numpy as np
@@ -191,12 +190,20 @@ def test_bad_block(block, exact_file, tmp_path):
         fit_texels("lambert", exact_file, tmp_path / "m.h5", block=block, **RUN)
 
 
-def test_unreachable_scheduler_fails_fast(exact_file, tmp_path):
-    t0 = time.perf_counter()
+def test_unreachable_scheduler_fails_fast(exact_file, tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    attempts = []
+
+    class CountedClient(distributed.Client):
+        def __init__(self, *args, **kwargs):
+            attempts.append(kwargs.get("timeout"))
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(distributed, "Client", CountedClient)
     with pytest.raises(BRDFValueError, match="no dask scheduler answered within 1 s"):
         fit_texels("lambert", exact_file, tmp_path / "m.h5", scheduler="tcp://127.0.0.1:9",
                    timeout=1.0, progress=False)
-    assert time.perf_counter() - t0 < 8.0
+    assert attempts == [1.0]  # one connection attempt, bounded by the caller's timeout
     assert not (tmp_path / "m.h5").exists()  # nothing written before the cluster answered
 
 
