@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -39,6 +40,7 @@ def directions(draw, n=8):
     return w[:n], w[n:]
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 @settings(deadline=None, max_examples=300)
 @given(MODELS, directions())
 def test_reciprocity(model, dirs):

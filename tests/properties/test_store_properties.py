@@ -58,6 +58,7 @@ def _queries(seed, n, table):
     return wi, wo, kw
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 @settings(deadline=None, max_examples=40, suppress_health_check=[HealthCheck.too_slow])
 @given(tables(), st.integers(0, 1000))
 def test_save_open_round_trip(table, seed):

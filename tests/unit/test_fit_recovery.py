@@ -86,6 +86,7 @@ def test_fixed_parameter_is_kept_and_others_recovered():
     assert res.params["ggx.f0"] == 0.04
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 @settings(deadline=None, max_examples=15)
 @given(albedo=st.floats(0.01, 0.9), log_alpha=st.floats(np.log(0.005), np.log(0.6)),
        f0=st.floats(0.02, 0.95), seed=st.integers(0, 1000))
@@ -168,6 +169,7 @@ def test_store_table_in_memory_and_on_disk(tmp_path):
     assert res.default_path() == tmp_path / "table.fit.h5"
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 def test_sparse_jacobian_path_equals_dense():
     """Per-band problems with many bands use a sparse Jacobian (LSMR); same optimum and
     standard errors (normal-matrix route) as the dense Jacobian with exact SVD steps."""

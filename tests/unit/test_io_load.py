@@ -56,6 +56,7 @@ def test_unknown_and_missing(tmp_path):
         load(p, format="pdf")
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 def test_convert_rgl_to_store_and_merl(tmp_path, rgl, capsys):
     out = tmp_path / "t.h5"
     assert main(["convert", str(rgl), str(out), "--n-theta", "6", "--n-phi", "8", "--json",

@@ -233,6 +233,7 @@ def test_resumed_run_continues_the_same_chain(tmp_path):
     np.testing.assert_array_equal(resumed.draws, whole.draws)
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 def test_interrupted_run_loses_nothing(tmp_path, monkeypatch):
     import emcee
 
@@ -259,6 +260,7 @@ def test_interrupted_run_loses_nothing(tmp_path, monkeypatch):
     np.testing.assert_array_equal(resumed.draws, whole.draws)
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 def test_corner_plot_is_written(tmp_path):
     d = _data(GLOSSY, 150, 0.05, 16)
     post = sample(GLOSSY, d, fixed=GLOSSY_FIXED, max_steps=200, progress=False)

@@ -79,6 +79,7 @@ def test_spectral_parameter_forms():
                                as_array, rtol=1e-14)
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 def test_pointwise_matches_spectral(rng):
     m = models.create("ggx", alpha=0.3, eta=[0.2, 1.1, 1.5], k=[3.9, 2.6, 1.0]) + \
         models.create("lambert", albedo=[0.1, 0.2, 0.3])
@@ -247,7 +248,7 @@ def test_out_argument_all_models(rng):
         models.create("ggx").eval(wi, wo, [500.0], out=np.empty((40, 2)))
 
 
-@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("dtype", [np.float64, pytest.param(np.float32, marks=pytest.mark.slow)])
 def test_parallel_and_serial_kernels_agree(dtype, rng):
     """Large calls run multi-threaded (N·L >= PARALLEL_MIN), small ones serially: the
     results are identical, chunk by chunk."""

@@ -234,6 +234,7 @@ def test_bad_misc_arguments():
 
 
 # -- caches and colour-science traps --------------------------------------------------------
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 def test_weights_are_cached_by_light_content_and_grid():
     _weights_cached.cache_clear()
     w1 = spectra.xyz_weights("FL2", GRID10)

@@ -94,6 +94,7 @@ def test_crash_between_data_and_done_mark(data, reference, tmp_path, monkeypatch
     _assert_same(load_maps(out), reference)
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 def test_sigkill_then_resume(data, reference, tmp_path):
     """A child process fitting on two threads is SIGKILLed after two blocks are marked done
     (more are in flight); the file stays readable and a rerun completes it identically."""
@@ -126,6 +127,7 @@ def test_sigkill_then_resume(data, reference, tmp_path):
     _assert_same(load_maps(out), reference)
 
 
+@pytest.mark.slow  # 12-50 s under load 7-10 (--durations, 2026-12-17)
 @settings(deadline=None, max_examples=4)
 @given(block=st.integers(1, 5), where=st.floats(0.0, 1.0))
 def test_any_block_size_any_crash_point(block, where, data, reference, tmp_path_factory):
