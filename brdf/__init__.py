@@ -27,7 +27,7 @@ configure_cache()  # before any sub-module imports numba: the kernels' on-disk c
 _SUBMODULES = ("bench", "checks", "demo", "errors", "fit", "geometry", "io", "measure",
                "models", "render", "store", "timestamps")
 
-__all__ = ["__version__", *_SUBMODULES]
+__all__ = ["__version__"]  # the sub-modules load on first access; `import *` stays light
 
 
 def _version() -> str:
@@ -51,4 +51,4 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+    return sorted(set(globals()) | set(__all__) | set(_SUBMODULES))
