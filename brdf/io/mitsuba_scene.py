@@ -13,9 +13,7 @@ hands a material over and checks the hand-off:
   :func:`brdf.render.render`; the per-pixel relative difference of XYZ over the sphere's
   interior pixels, its mean and standard error, and Mitsuba's own Monte Carlo noise
   (two renders with different seeds);
-- :func:`cornell_box_scene`: Mitsuba's Cornell box geometry (``mitsuba.cornell_box``) with
-  the walls' and the light's measured spectra (``../shared/data/spectra``) and a sphere of
-  the material on the floor.
+- the Cornell box itself is :mod:`brdf.io.mitsuba_cornell`.
 
 Units.  Lights follow the toolkit's relative photometry (``docs/render.md``): a
 directional light of intensity 1 gives Y = 1 on a white diffuser facing it.  Mitsuba's
@@ -43,14 +41,12 @@ import numpy as np
 from ..errors import BRDFError, BRDFValueError
 
 __all__ = ["MitsubaMissingError", "require_mitsuba", "zero_padded", "spectrum_dict",
-           "cornell_spectra", "material_bsdf", "validation_scene", "cornell_box_scene",
-           "render_xyz", "compare_direct", "DEFAULT_VALIDATION_MATERIAL"]
+           "material_bsdf", "validation_scene", "render_xyz", "compare_direct",
+           "DEFAULT_VALIDATION_MATERIAL", "emission", "film"]
 
 #: an analytic material Mitsuba has exactly (Lambert + separable GGX conductor: blendbsdf)
 DEFAULT_VALIDATION_MATERIAL = (
     "lambert:albedo=0.4+ggx:alpha=0.25,fresnel=conductor,eta=1.5,k=2,shadowing=separable")
-_CORNELL_REFLECTANCE = "cornell_box_reflectance_400_700_4nm.csv"
-_CORNELL_LIGHT = "cornell_box_light_radiance.csv"
 
 
 class MitsubaMissingError(BRDFError, ImportError):
@@ -115,28 +111,10 @@ def _white_rgb(spd) -> list[float]:
     return [float(c) for c in np.asarray(rgb)]
 
 
-def _emission(spd, factor: float, rgb: bool) -> dict:
+def emission(spd, factor: float, rgb: bool) -> dict:
     if rgb:
         return {"type": "rgb", "value": [factor * c for c in _white_rgb(spd)]}
     return spectrum_dict(spd, factor * _y_scale(spd))
-
-
-def cornell_spectra(folder: str | os.PathLike) -> dict:
-    """The Cornell box's wall reflectances (``white``, ``red``, ``green``) and ``light``.
-
-    Read from ``folder`` (``../shared/data/spectra``), each a zero-padded Spectrum.
-    """
-    import spectra
-
-    folder = Path(folder)
-    refl, light = folder / _CORNELL_REFLECTANCE, folder / _CORNELL_LIGHT
-    for p in (refl, light):
-        if not p.is_file():
-            raise BRDFValueError(f"spectra folder {str(folder)!r} has no {p.name}")
-    out = {c: zero_padded(spectra.Spectrum.from_csv(refl, column=c), f"cornell {c}")
-           for c in ("white", "red", "green")}
-    out["light"] = zero_padded(spectra.Spectrum.from_csv(light), "cornell light")
-    return out
 
 
 def material_bsdf(spec: Any) -> tuple[dict, bool, list]:
@@ -177,7 +155,7 @@ def material_bsdf(spec: Any) -> tuple[dict, bool, list]:
     return out, False, notes
 
 
-def _film(width: int, height: int, pixel_format: str) -> dict:
+def film(width: int, height: int, pixel_format: str) -> dict:
     return {"type": "hdrfilm", "width": int(width), "height": int(height),
             "pixel_format": pixel_format, "component_format": "float32",
             "rfilter": {"type": "box"}}
@@ -206,43 +184,13 @@ def validation_scene(bsdf: dict, light, *, variant: str = "scalar_spectral", wid
         "type": "scene",
         "integrator": {"type": "path", "max_depth": int(max_depth)},
         "sensor": {"type": "orthographic", "to_world": cam,
-                   "film": _film(width, height, pixel_format),
+                   "film": film(width, height, pixel_format),
                    "sampler": {"type": "independent", "sample_count": int(spp)}},
         "sphere": {"type": "sphere", "center": [0, 0, 0], "radius": 1.0, "bsdf": bsdf},
         "light": {"type": "directional",
                   "direction": [float(-c) for c in light.direction],
-                  "irradiance": _emission(light.spectrum, np.pi * light.intensity, rgb)},
+                  "irradiance": emission(light.spectrum, np.pi * light.intensity, rgb)},
     }
-
-
-def cornell_box_scene(bsdf: dict, spectra_folder, *, variant: str = "scalar_spectral",
-                      width: int = 128, height: int = 128, spp: int = 128, max_depth: int = 8,
-                      light_intensity: float = 15.0, sphere=((0.0, -0.6, 0.1), 0.4),
-                      pixel_format: str = "rgb") -> dict:
-    """Mitsuba's Cornell box with measured spectra and a sphere of ``bsdf`` on the floor.
-
-    The red wall is at x = -1 (image left), the green one at x = +1 (image right); the
-    camera is Mitsuba's (perspective, 39.3° from (0, 0, 3.9)).  ``light_intensity`` is the
-    ceiling light's luminance in the relative units (Y of its radiance).
-    """
-    mi = require_mitsuba(variant)
-    rgb = "rgb" in variant
-    s = cornell_spectra(spectra_folder)
-    scene = mi.cornell_box()
-    for key in ("large-box", "small-box"):
-        scene.pop(key, None)
-    for key in ("white", "red", "green"):
-        refl = spectrum_dict(s[key])
-        scene[key] = {"type": "diffuse", "reflectance": refl}
-    scene["light"]["emitter"] = {"type": "area",
-                                 "radiance": _emission(s["light"], light_intensity, rgb)}
-    scene["integrator"] = {"type": "path", "max_depth": int(max_depth)}
-    scene["sensor"]["film"] = _film(width, height, pixel_format)
-    scene["sensor"]["sampler"] = {"type": "independent", "sample_count": int(spp)}
-    (cx, cy, cz), radius = sphere
-    scene["object"] = {"type": "sphere", "center": [cx, cy, cz], "radius": float(radius),
-                       "bsdf": bsdf}
-    return scene
 
 
 def render_xyz(scene_dict: dict, variant: str, seed: int = 0) -> tuple[np.ndarray, float]:
