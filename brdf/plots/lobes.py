@@ -34,6 +34,7 @@ class InPlane:
     basis: Basis
     names: list
     values: list = field(repr=False)
+    grey: list = field(default_factory=list)  # per material: one value on every channel
 
 
 def check_incidences(theta_i, what: str = "theta_i", degrees: bool = False) -> np.ndarray:
@@ -82,7 +83,10 @@ def in_plane(materials, theta_i, *, names=None, bands=None, n_theta_o: int = 179
     wo_all = np.tile(wo, (th_i.size, 1))
     values = [channel_values(m, wi_all, wo_all, basis).reshape(th_i.size, t.size, -1)
               for m in materials]
-    return InPlane(th_i, t, basis, names, values)
+    from ..materials import traits_of
+
+    grey = [traits_of(m).colour == "grey" for m in materials]
+    return InPlane(th_i, t, basis, names, values, grey)
 
 
 def _positive(v: np.ndarray) -> np.ndarray:
@@ -120,7 +124,9 @@ def lobe_figure(data: InPlane, title: str | None = None):
         for k, vals in enumerate(data.values):
             ls = _LINESTYLES[k % len(_LINESTYLES)]
             lw = 2.0 if k == 0 else 1.4
-            for c, colour in enumerate(data.basis.colours):
+            one = k < len(data.grey) and data.grey[k]
+            colours = ("0.3",) if one else data.basis.colours
+            for c, colour in enumerate(colours):
                 y = _positive(vals[j, :, c])
                 ax.plot(deg_o, y, color=colour, ls=ls, lw=lw)
                 r = np.log10(np.clip(y, lo, None)) - np.log10(lo)
@@ -153,7 +159,9 @@ def lobe_figure(data: InPlane, title: str | None = None):
         pax.set_xlabel(f"polar, θi = {ti_deg:g}°: radius f_r (sr⁻¹, log), normal up",
                        fontsize=8, labelpad=-30)
     handles = [Line2D([], [], color="k", ls=_LINESTYLES[k % len(_LINESTYLES)],
-                      lw=2.0 if k == 0 else 1.4, label=name)
+                      lw=2.0 if k == 0 else 1.4,
+                      label=name + (" (grey: one line)" if k < len(data.grey) and data.grey[k]
+                                    and data.basis.kind != "grey" else ""))
                for k, name in enumerate(data.names)]
     handles += [Line2D([], [], color=c, lw=4, label=lab)
                 for lab, c in zip(data.basis.labels, data.basis.colours, strict=True)

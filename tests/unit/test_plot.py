@@ -67,6 +67,11 @@ def test_rgb_basis_of_a_spectral_material_is_its_d65_colour(shared_data):
     np.testing.assert_allclose(channel_values(rgl, wi, wo, basis), native, rtol=1e-12)
     back = channel_values(Upsampled(), wi, wo, basis)
     np.testing.assert_allclose(back, native, rtol=2e-3, atol=2e-3 * np.abs(native).max())
+    # a grey material in an RGB plot: the same value on every channel, drawn once
+    grey = load("lambert:albedo=0.5")
+    data = in_plane([rgl, grey], [0.3], n_theta_o=5)
+    assert data.grey == [False, True]
+    np.testing.assert_allclose(data.values[1][0], 0.5 / np.pi)
     # a spectral reference gets bands; RGB is upsampled there
     bands = basis_for(Upsampled())
     assert bands.kind == "bands" and bands.bands == (450.0, 550.0, 650.0)
