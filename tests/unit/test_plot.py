@@ -172,3 +172,24 @@ def test_a_measurement_dataset_is_refused_with_loads_line(tmp_path, rng, capsys)
     assert err.count("\n") == 0
     assert "MEASURED: scan.h5 is a measurement dataset (data, not a material)" in err
     assert "brdf fit scan.h5" in err
+
+
+def test_a_spectral_store_table_is_plotted_on_bands(tmp_path):
+    from brdf.models import create
+    from brdf.store import Axis
+
+    th = np.linspace(0, np.pi / 2, 4)
+    axes = [Axis("theta_i", th), Axis("theta_o", th),
+            Axis("phi_d", np.linspace(0, 2 * np.pi, 6, endpoint=False)),
+            Axis("wavelength", [450.0, 650.0])]
+    create("lambert", albedo=[0.2, 0.6]).tabulate(axes).save(tmp_path / "t.h5")
+    table = load(str(tmp_path / "t.h5"))
+    grey = load("lambert:albedo=0.4")
+    data = in_plane([table, grey], np.radians([10.0, 50.0]), n_theta_o=7)
+    assert data.basis.kind == "bands" and data.basis.bands == (450.0, 550.0, 650.0)
+    # the table's bands exactly, linear between them; the grey model the same everywhere
+    np.testing.assert_allclose(data.values[0], np.broadcast_to([0.2, 0.4, 0.6], (2, 7, 3))
+                               / np.pi, rtol=1e-9)
+    np.testing.assert_allclose(data.values[1], 0.4 / np.pi, rtol=1e-12)
+    cmp = compare_on_sphere([table, grey], D65_LIGHT, width=16, height=16)
+    assert cmp.stats[0]["median"] > 1  # reddish against grey
