@@ -100,6 +100,8 @@ def _decade_range(data: InPlane) -> tuple[float, float]:
         return 1e-3, 1.0
     hi = 10 ** np.ceil(np.log10(v.max()))
     lo = max(10 ** np.floor(np.log10(np.percentile(v, 1))), hi * 1e-4)
+    if lo >= hi:  # every value the same power of ten
+        lo = hi / 10.0
     return float(lo), float(hi)
 
 

@@ -193,3 +193,11 @@ def test_a_spectral_store_table_is_plotted_on_bands(tmp_path):
     np.testing.assert_allclose(data.values[1], 0.4 / np.pi, rtol=1e-12)
     cmp = compare_on_sphere([table, grey], D65_LIGHT, width=16, height=16)
     assert cmp.stats[0]["median"] > 1  # reddish against grey
+
+
+def test_axis_range_of_a_constant_power_of_ten_is_one_decade():
+    from brdf.plots.lobes import _decade_range
+
+    data = in_plane([load("lambert:albedo=0.5")], [0.2], n_theta_o=5)
+    data.values[0][:] = 1.0  # f_r = 1 sr^-1 everywhere: the range must not collapse
+    assert _decade_range(data) == (0.1, 1.0)
