@@ -53,6 +53,46 @@ def test_direct_light_agrees_with_brdf_render_within_mitsuba_noise(shared_data):
         assert abs(s["mean_rel_diff"]) < 3e-3 + 3 * s["stderr"], (c, s)
 
 
+def _per_band_fit():
+    """A fit's material on three bands (as a per-band spectral fit gives it)."""
+    from brdf.materials.adapters import FittedMaterial
+    from brdf.models import create
+
+    model = create("lambert", albedo=[0.2, 0.5, 0.7]) + create(
+        "ggx", alpha=0.3, fresnel="conductor", eta=[1.2, 1.4, 1.6], k=[2.0, 2.5, 3.0],
+        shadowing="separable")
+    return FittedMaterial(model, wavelengths=[450.0, 550.0, 650.0], name="fit")
+
+
+def test_a_per_band_fit_is_handed_over_with_its_end_bands_held():
+    from brdf.io.mitsuba_scene import material_bsdf
+
+    bsdf, needs_rgb, notes = material_bsdf(_per_band_fit())
+    assert bsdf["type"] == "blendbsdf" and not needs_rgb
+    refl = bsdf["bsdf_0"]["reflectance"]["value"]
+    assert [w for w, _ in refl] == [360.0, 450.0, 550.0, 650.0, 830.0]
+    assert refl[0][1] == refl[1][1] and refl[-1][1] == refl[-2][1]
+    eta = bsdf["bsdf_1"]["eta"]["value"]
+    assert eta[0] == (360.0, 1.2) and eta[-1] == (830.0, 1.6)
+    assert any("end values" in n for n in notes)
+
+
+@pytest.mark.mitsuba
+@pytest.mark.slow
+def test_a_per_band_fit_agrees_with_brdf_render(shared_data):
+    pytest.importorskip("mitsuba")
+    from brdf.io.mitsuba_cornell import cornell_spectra
+    from brdf.io.mitsuba_scene import compare_direct
+
+    light = DirectionalLight(cornell_spectra(shared_data / "spectra")["light"], 1.0,
+                             (0.5, 0.4, 1.0))
+    r = compare_direct(_per_band_fit(), light, width=32, height=32, spp=32)
+    for c in "XYZ":
+        s = r["stats"][c]
+        assert s["rms_rel_diff"] <= 1.25 * s["mc_noise_rms"] + 1e-3, (c, s)
+        assert abs(s["mean_rel_diff"]) < 3e-3 + 3 * s["stderr"], (c, s)
+
+
 @pytest.mark.mitsuba
 @pytest.mark.slow
 def test_measured_file_hand_off_and_its_non_reciprocity(shared_data):
