@@ -31,9 +31,7 @@ Mitsuba is optional: without it, :func:`require_mitsuba` raises
 
 from __future__ import annotations
 
-import os
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -145,46 +143,73 @@ def _hold_ends(node) -> bool:
     return changed
 
 
+#: BSDF parameters that are indices of refraction, not reflectances
+_IOR_KEYS = ("eta", "k", "int_ior", "ext_ior")
+
+
+def _rgb_ior_as_spectra(node) -> bool:
+    """Per-channel indices (``eta``, ``k`` as ``rgb``) -> spectra through the channels' wavelengths.
+
+    An RGB fit evaluates its model per channel at the channel's nominal wavelength
+    (:data:`brdf.materials.rgb.CHANNEL_WAVELENGTHS`); Mitsuba's spectral variants upsample
+    an ``rgb`` value as if it were a colour, which for an index of refraction (1.8-2.0, out
+    of [0, 1]) is another material.  Measured on the satin_rosaline lambert+ggx fit under
+    the Cornell light: Y rms difference 8.7 % (noise 0.37 %) as ``rgb``, 0.60 % (noise
+    0.41 %) as spectra.  Returns whether anything changed.
+    """
+    from ..materials.rgb import CHANNEL_WAVELENGTHS
+
+    changed = False
+    if isinstance(node, dict):
+        for key, child in node.items():
+            if key in _IOR_KEYS and isinstance(child, dict) and child.get("type") == "rgb":
+                pts = sorted(zip(CHANNEL_WAVELENGTHS, child["value"], strict=True))
+                node[key] = {"type": "spectrum",
+                             "value": [(float(w), float(v)) for w, v in pts]}
+                changed = True
+            else:
+                changed |= _rgb_ior_as_spectra(child)
+    return changed
+
+
 def material_bsdf(spec: Any) -> tuple[dict, bool, list]:
     """(Mitsuba BSDF dict, needs an RGB variant, notes) for a material spec.
 
-    An RGL ``.bsdf`` file becomes Mitsuba's ``measured`` plugin (``filename``), which
-    reads RGB files in RGB variants only; everything else is loaded
-    (:func:`brdf.materials.load`) and exported by :func:`brdf.io.mitsuba_export.to_mitsuba_dict`
-    (approximate mappings are allowed and listed in ``notes``).
+    The material (:func:`brdf.materials.load`) is exported by
+    :func:`brdf.io.mitsuba_export.to_mitsuba_dict` (approximate mappings allowed and listed
+    in ``notes``); an RGL file becomes Mitsuba's ``measured`` plugin, which reads RGB files
+    in RGB variants only.  Sampled spectra are held at their end values to
+    :data:`MITSUBA_RANGE` (:func:`_hold_ends`).
     """
+    import warnings
+
+    from ..errors import BRDFTypeError, BRDFWarning
     from ..materials import load
     from .mitsuba_export import to_mitsuba_dict
 
-    path = str(spec).partition("#")[0] if isinstance(spec, (str, os.PathLike)) else None
-    if path and os.path.isfile(path):
-        from . import detect_format
-
-        if detect_format(path) == "rgl":
-            rgb = load(path).traits.is_rgb
-            notes = ["RGL file -> Mitsuba's measured plugin"
-                     + (" (RGB data: an RGB variant)" if rgb else "")]
-            return {"type": "measured", "filename": str(Path(path).resolve())}, rgb, notes
     material = load(spec, what="material")
-    d = material.to_dict() if hasattr(material, "to_dict") else None
-    if not isinstance(d, dict) or d.get("type") in ("table", None):
-        raise BRDFValueError(
-            f"material {str(spec)!r} has no Mitsuba 3 equivalent (only analytic models, "
-            "fits of them and RGL files): fit a model to it first")
-    wavelengths = None
-    if d.get("type") == "fit":  # a fit result: its model, on its bands
-        wavelengths = d.get("wavelengths")
-        d = d["model"]
-    out = to_mitsuba_dict(d, strict=False, wavelengths=wavelengths, keep_notes=True)
+    try:
+        with warnings.catch_warnings():  # the approximations are returned, not warned
+            warnings.simplefilter("ignore", BRDFWarning)
+            out = to_mitsuba_dict(material, strict=False, keep_notes=True)
+    except BRDFTypeError as exc:
+        raise BRDFValueError(f"material {str(spec)!r}: no Mitsuba 3 equivalent ({exc})") from None
     notes = list(out.pop("_approximations", []))
+    needs_rgb = out.get("type") == "measured" and material.traits.is_rgb
+    if out.get("type") == "measured":
+        notes.append("measured file -> Mitsuba's measured plugin"
+                     + (" (RGB data: an RGB variant)" if needs_rgb else ""))
+    if _rgb_ior_as_spectra(out):
+        notes.append("per-channel eta/k handed over as spectra through the channels' "
+                     "wavelengths (not as rgb colours)")
     if _hold_ends(out):
         notes.append(f"sampled spectra held at their end values out to "
                      f"{MITSUBA_RANGE[0]:g}-{MITSUBA_RANGE[1]:g} nm "
                      "(Mitsuba's irregular spectra are 0 outside their samples)")
-    if material.traits.is_rgb:
+    if material.traits.is_rgb and out.get("type") != "measured":
         notes.append("RGB parameters: Mitsuba upsamples them with its own method "
                      "(Jakob-Hanika 2019), the toolkit with Mallett-Yuksel 2019")
-    return out, False, notes
+    return out, needs_rgb, notes
 
 
 def film(width: int, height: int, pixel_format: str) -> dict:

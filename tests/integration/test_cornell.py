@@ -93,6 +93,43 @@ def test_a_per_band_fit_agrees_with_brdf_render(shared_data):
         assert abs(s["mean_rel_diff"]) < 3e-3 + 3 * s["stderr"], (c, s)
 
 
+def _rgb_fit():
+    """A fit to RGB data: per-channel albedo and dielectric eta (as `brdf fit` gives)."""
+    from brdf.materials.adapters import FittedMaterial
+    from brdf.models import create
+
+    model = create("lambert", albedo=[0.59, 0.65, 0.64]) + create(
+        "ggx", alpha=0.15, fresnel="dielectric", eta=[2.0, 1.83, 1.79], shadowing="separable")
+    return FittedMaterial(model, channels=("R", "G", "B"), name="rgb fit")
+
+
+def test_an_rgb_fit_hands_its_eta_over_as_a_spectrum():
+    from brdf.io.mitsuba_scene import material_bsdf
+    from brdf.materials.rgb import CHANNEL_WAVELENGTHS
+
+    bsdf, needs_rgb, notes = material_bsdf(_rgb_fit())
+    eta = bsdf["bsdf_1"]["eta"]
+    assert eta["type"] == "spectrum" and not needs_rgb
+    r, g, b = CHANNEL_WAVELENGTHS
+    assert eta["value"] == [(360.0, 1.79), (b, 1.79), (g, 1.83), (r, 2.0), (830.0, 2.0)]
+    assert bsdf["bsdf_0"]["reflectance"]["type"] == "rgb"  # a colour stays a colour
+    assert any("eta/k" in n for n in notes) and any("Mallett" in n for n in notes)
+
+
+@pytest.mark.mitsuba
+@pytest.mark.slow
+def test_an_rgb_fit_agrees_with_brdf_render_under_d65():
+    pytest.importorskip("mitsuba")
+    from brdf.io.mitsuba_scene import compare_direct
+
+    light = DirectionalLight("D65", 1.0, (0.5, 0.4, 1.0))
+    r = compare_direct(_rgb_fit(), light, width=32, height=32, spp=32)
+    for c in "XYZ":
+        s = r["stats"][c]
+        assert s["rms_rel_diff"] <= 1.25 * s["mc_noise_rms"] + 2e-3, (c, s)
+        assert abs(s["mean_rel_diff"]) < 3e-3 + 3 * s["stderr"], (c, s)
+
+
 @pytest.mark.mitsuba
 @pytest.mark.slow
 def test_measured_file_hand_off_and_its_non_reciprocity(shared_data):
@@ -155,5 +192,5 @@ def test_a_material_mitsuba_does_not_have_is_refused_in_one_line():
     from brdf.errors import BRDFValueError
     from brdf.io.mitsuba_scene import material_bsdf
 
-    with pytest.raises(BRDFValueError, match="no Mitsuba 3 export"):
+    with pytest.raises(BRDFValueError, match="no Mitsuba 3"):
         material_bsdf("phong:kd=0.5,ks=0.3")
