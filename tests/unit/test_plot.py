@@ -67,6 +67,13 @@ def test_rgb_basis_of_a_spectral_material_is_its_d65_colour(shared_data):
     np.testing.assert_allclose(channel_values(rgl, wi, wo, basis), native, rtol=1e-12)
     back = channel_values(Upsampled(), wi, wo, basis)
     np.testing.assert_allclose(back, native, rtol=2e-3, atol=2e-3 * np.abs(native).max())
+    # an RGB fit (the material of a fit to RGB data) draws its own channels
+    from brdf.materials.adapters import FittedMaterial
+    from brdf.models import create
+
+    fit = FittedMaterial(create("lambert", albedo=[0.6, 0.3, 0.2]) + create(
+        "ggx", alpha=0.2, fresnel="dielectric", eta=[1.6, 1.5, 1.4]), channels=("R", "G", "B"))
+    np.testing.assert_allclose(channel_values(fit, wi, wo, basis), fit.eval(wi, wo), rtol=1e-12)
     # a grey material in an RGB plot: the same value on every channel, drawn once
     grey = load("lambert:albedo=0.5")
     data = in_plane([rgl, grey], [0.3], n_theta_o=5)
