@@ -20,6 +20,17 @@ from tests.conftest import ROOT
 SCRIPT = ROOT / "scripts" / "cornell_box.py"
 
 
+def _assert_within_noise(r, slack: float = 1e-3) -> None:
+    """A compare_direct result whose X, Y, Z differences are Mitsuba's noise."""
+    for c in "XYZ":
+        s = r["stats"][c]
+        # per pixel: the difference is Mitsuba's noise, nothing more
+        assert s["rms_rel_diff"] <= 1.25 * s["mc_noise_rms"] + slack, (c, s)
+        # on average: Mitsuba's spectral pipeline reads ~1e-3 high against the closed form
+        # (docs/global_illumination.md); anything larger is a broken hand-off
+        assert abs(s["mean_rel_diff"]) < 3e-3 + 3 * s["stderr"], (c, s)
+
+
 def _spectral_material(spectra_dir):
     """Lambert with the red wall's measured reflectance + a GGX conductor (exact in Mitsuba)."""
     import spectra
@@ -44,13 +55,7 @@ def test_direct_light_agrees_with_brdf_render_within_mitsuba_noise(shared_data):
     light = DirectionalLight(cornell_spectra(spectra_dir)["light"], 1.0, (0.5, 0.4, 1.0))
     r = compare_direct(_spectral_material(spectra_dir), light, width=32, height=32, spp=32)
     assert r["variant"] == "scalar_spectral" and r["pixels"] > 300
-    for c in "XYZ":
-        s = r["stats"][c]
-        # per pixel: the difference is Mitsuba's noise, nothing more
-        assert s["rms_rel_diff"] <= 1.25 * s["mc_noise_rms"] + 1e-3, (c, s)
-        # on average: Mitsuba's spectral pipeline reads ~1e-3 high against the closed form
-        # (docs/global_illumination.md); anything larger is a broken hand-off
-        assert abs(s["mean_rel_diff"]) < 3e-3 + 3 * s["stderr"], (c, s)
+    _assert_within_noise(r)
 
 
 def _per_band_fit():
@@ -86,11 +91,7 @@ def test_a_per_band_fit_agrees_with_brdf_render(shared_data):
 
     light = DirectionalLight(cornell_spectra(shared_data / "spectra")["light"], 1.0,
                              (0.5, 0.4, 1.0))
-    r = compare_direct(_per_band_fit(), light, width=32, height=32, spp=32)
-    for c in "XYZ":
-        s = r["stats"][c]
-        assert s["rms_rel_diff"] <= 1.25 * s["mc_noise_rms"] + 1e-3, (c, s)
-        assert abs(s["mean_rel_diff"]) < 3e-3 + 3 * s["stderr"], (c, s)
+    _assert_within_noise(compare_direct(_per_band_fit(), light, width=32, height=32, spp=32))
 
 
 def _rgb_fit():
@@ -124,10 +125,7 @@ def test_an_rgb_fit_agrees_with_brdf_render_under_d65():
 
     light = DirectionalLight("D65", 1.0, (0.5, 0.4, 1.0))
     r = compare_direct(_rgb_fit(), light, width=32, height=32, spp=32)
-    for c in "XYZ":
-        s = r["stats"][c]
-        assert s["rms_rel_diff"] <= 1.25 * s["mc_noise_rms"] + 2e-3, (c, s)
-        assert abs(s["mean_rel_diff"]) < 3e-3 + 3 * s["stderr"], (c, s)
+    _assert_within_noise(r, slack=2e-3)  # per-channel eta vs eta(λ): docs
 
 
 @pytest.mark.mitsuba
