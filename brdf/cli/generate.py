@@ -22,8 +22,13 @@ HELP = "simulate a goniometer campaign (model or table -> measurement dataset .h
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     src = parser.add_mutually_exclusive_group(required=True)
-    src.add_argument("--model", help="model name (brdf.models.available())")
-    src.add_argument("--table", help="a store table .h5 to measure instead of a model")
+    src.add_argument("--model", metavar="SPEC",
+                     help="the true material: a model spec as for brdf fit "
+                          "(ggx, lambert:albedo=0.3+ggx:alpha=0.1, JSON, a fit result)")
+    src.add_argument("--table", metavar="FILE",
+                     help="a tabulated or measured material to measure instead of a model: a "
+                          "store table (spectral or RGB), an RGL .bsdf, a MERL .binary, a "
+                          "fit result or texel maps (RGB is upsampled to spectra)")
     parser.add_argument("--param", action="append", default=[], metavar="K=V",
                         help="model parameter or option (repeatable), e.g. alpha=0.2")
     parser.add_argument("--plan", default="grid",
@@ -57,19 +62,27 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     if args.model is not None:
-        from .. import models
+        from ..materials import model_dict, model_of
 
         params = {k: specs.parse_value(v) for k, v in
                   specs.parse_pairs(args.param, "--param").items()}
-        source = models.create(args.model, **params)
-    else:
-        from .. import store
+        source = model_of(args.model, what="--model")
+        if params and source.name != "sum":  # a lone lobe: --param may set options too
+            from pathlib import Path
 
+            from_file = Path(args.model.partition("#")[0]).is_file()  # a fit result
+            base = source.to_dict() if from_file else model_dict(args.model, what="--model")
+            source = model_of({**base, **params}, what="--param")
+        elif params:  # a sum: prefixed parameter values (ggx.alpha=0.2)
+            source = source.with_values(**params)
+    else:
         if args.param:
             from ..errors import BRDFValueError
 
             raise BRDFValueError("--param applies to --model, not to --table")
-        source = measure.as_source(store.open(args.table))
+        from ..materials import load
+
+        source = measure.as_source(load(args.table, what="--table"))
         source.description["file"] = str(args.table)
     plan = specs.plan_from_spec(args.plan, specs.parse_pairs(args.plan_param, "--plan-param"))
     noise = specs.noise_from_spec(args.noise)
