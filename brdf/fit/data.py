@@ -39,7 +39,6 @@ from ..errors import BRDFFileNotFoundError, BRDFTypeError, BRDFValueError
 __all__ = ["FitData", "as_fit_data", "NAN_POLICIES"]
 
 NAN_POLICIES = ("raise", "omit")
-_FLAG_SATURATED = 1  # brdf.measure.FLAG_SATURATED (kept here so a duck-typed input works)
 
 
 def _to_brdf(values, sigma, quantity: str, wo: np.ndarray):
@@ -313,7 +312,9 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) 
     if flags is not None:
         flags = np.asarray(flags)
         if flags.shape == values.shape:
-            ignored |= (flags.astype(np.int64) & _FLAG_SATURATED) != 0
+            from ..measure.dataset import FLAG_SATURATED
+
+            ignored |= (flags.astype(np.int64) & FLAG_SATURATED) != 0
     values, sigma = _to_brdf(values, sigma, src.get("quantity", "brdf"), wo)
     bad = ~np.isfinite(values)
     if sigma is not None:
