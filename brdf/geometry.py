@@ -43,9 +43,33 @@ __all__ = [
     "cos_theta",
     "polar_angle",
     "difference_azimuth",
+    "HORIZON_COS",
+    "above_horizon",
 ]
 
 TWO_PI = 2.0 * np.pi
+
+#: The horizon rule, used by the models, the store's tabulation and the store's eval:
+#: a direction is at or below the horizon (BRDF 0) when cos θ = z <= HORIZON_COS.
+#: The float nearest π/2 (``numpy.pi / 2``, the end of a polar axis) has
+#: cos = 6.1e-17 > 0, and the rotations of the half/difference frame leave a few
+#: 1e-17 of rounding in z where θh + θd = π/2; without a margin those nodes read as
+#: "just above the horizon" and a lobe's 1/cos θ factors give 1e14-1e18.  1e-15 is
+#: 16 ulps of 1: θ within 1e-15 rad of π/2 is the horizon, while grazing directions
+#: down to cos θ = 1e-14 keep their exact value.
+HORIZON_COS = 1e-15
+
+
+def above_horizon(z):
+    """True where ``z`` (cos θ) is strictly above the horizon: ``z > HORIZON_COS``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> above_horizon(np.cos([0.0, 1.5707963, np.pi / 2, 2.0])).tolist()
+    [True, True, False, False]
+    """
+    return np.asarray(z) > HORIZON_COS
 
 
 def wrap_angle(phi):

@@ -21,6 +21,7 @@ import numpy as np
 
 from .._checks import as_float_array, check_in_range, describe
 from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
+from ..geometry import above_horizon
 from ._inputs import out_buffer, prepare, wavelengths
 from .params import Param, SampledSpectrum, resolve
 
@@ -243,7 +244,7 @@ class Model:
         if (self._ZERO_BELOW and isinstance(out, np.ndarray) and out.shape == shape
                 and out.dtype == dt):
             return out
-        above = (wi[:, 2] > 0) & (wo[:, 2] > 0)
+        above = above_horizon(wi[:, 2]) & above_horizon(wo[:, 2])
         if len(shape) == 2:
             above = above[:, None]
         out = np.broadcast_to(np.asarray(out, dtype=dt), shape)

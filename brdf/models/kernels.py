@@ -25,6 +25,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..geometry import HORIZON_COS
+
 __all__ = ["constants", "mf_spectral", "mf_spectral_serial", "mf_paired", "mf_paired_serial",
            "spectral", "paired", "padded_width", "GGX", "BECKMANN", "FRESNEL_KINDS"]
 
@@ -37,7 +39,8 @@ _OPTS = dict(error_model="numpy", fastmath=False, cache=True)
 def constants(dtype) -> np.ndarray:
     """The literal constants of the kernels in ``dtype``."""
     return np.array(
-        [0.0, 0.5, 1.0, 2.0, 4.0, 1.0 / np.pi, 0.5 / np.sqrt(np.pi), np.finfo(dtype).tiny],
+        [0.0, 0.5, 1.0, 2.0, 4.0, 1.0 / np.pi, 0.5 / np.sqrt(np.pi), np.finfo(dtype).tiny,
+         HORIZON_COS],
         dtype=dtype,
     )
 
@@ -139,7 +142,7 @@ def _spectral_block(b, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1,
         width = n_pad if base + n_pad <= stop * n_wl else n_wl
         wiz = wi[n, 2]
         woz = wo[n, 2]
-        if wiz <= K[0] or woz <= K[0]:
+        if wiz <= K[8] or woz <= K[8]:  # the horizon rule (geometry.HORIZON_COS)
             for j in range(width):
                 flat[base + j] = K[0]
             continue
@@ -202,7 +205,7 @@ def mf_spectral_serial(wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl):
 def _paired_row(n, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1, p2, K, out):
     wiz = wi[n, 2]
     woz = wo[n, 2]
-    if wiz <= K[0] or woz <= K[0]:
+    if wiz <= K[8] or woz <= K[8]:  # the horizon rule (geometry.HORIZON_COS)
         out[n] = K[0]
         return
     g, c = _geometry(wi[n, 0], wi[n, 1], wiz, wo[n, 0], wo[n, 1], woz,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import as_directions
+from ..geometry import above_horizon
 from ._inputs import wavelengths
 
 __all__ = ["directional_albedo"]
@@ -20,7 +21,7 @@ def directional_albedo(model, wi, wavelength=None, n_theta: int = 12, n_phi: int
     n_l = None if wavelength is None else wavelengths(wavelength).shape[0]
     results = []
     for v in wi:  # loop over incident directions only; each is one vectorised eval
-        if v[2] <= 0:
+        if not above_horizon(v[2]):
             results.append(np.zeros(() if n_l is None else (n_l,)))
             continue
         ph, wph = _azimuth_nodes(np.arctan2(v[1], v[0]), v[2], n_phi, model._anisotropy())

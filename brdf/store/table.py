@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
+from .. import geometry as geo
 from .._checks import as_directions, as_float_array, describe
 from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 from .axes import Axis, axis_set_of, directions_to_coords
@@ -250,7 +251,7 @@ class Table:
             tail = (len(self.axis("wavelength")),) if self._channels(coords) else ()
             return np.zeros(lead + tail)
         out = self._eval_coords(coords, bounds)
-        below = (wi[:, 2] <= 0.0) | (wo[:, 2] <= 0.0)
+        below = ~(geo.above_horizon(wi[:, 2]) & geo.above_horizon(wo[:, 2]))
         out[below] = 0.0
         if self._channels(coords):
             return out.reshape(lead + (out.shape[1],))

@@ -10,6 +10,7 @@ from tqdm.auto import tqdm
 
 from .._checks import describe
 from ..errors import BRDFTypeError, BRDFValueError
+from ..geometry import above_horizon
 from .axes import Axis, coords_to_directions
 from .table import Table, check_axes
 
@@ -52,7 +53,9 @@ def from_function(
         Vectorised: ``wi``, ``wo`` are unit vectors (N, 3); ``wavelength``,
         ``x``, ``y`` are arrays (N,) (nm, axis units) or None when the axes
         have no such axis.  Returns an array (N,).  For the isotropic sets the
-        representative directions have φi = 0 (resp. φh = 0).
+        representative directions have φi = 0 (resp. φh = 0).  Grid points
+        whose wi or wo is at or below the horizon (cos θ <= ``geometry.HORIZON_COS``,
+        so a polar node at π/2) hold 0 whatever ``f`` returns there.
     axes : sequence of Axis
         As for :class:`Table` (wavelength last).
     quantity, provenance, symmetry
@@ -121,6 +124,9 @@ def from_function(
                 raise BRDFValueError(
                     f"f must return shape (N,) = ({stop - start},) for N queries; got {r.shape}"
                 )
+            # the horizon rule: nodes at or below it (θ = π/2 included) hold 0
+            above = above_horizon(wi[:, 2]) & above_horizon(wo[:, 2])
+            r = np.where(above, r, 0.0)
             bad = ~np.isfinite(r)
             if bad.any():
                 j = int(np.argmax(bad))

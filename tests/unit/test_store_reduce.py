@@ -36,6 +36,13 @@ def _grid_dirs(axes):
     return [x.ravel() for x in c]
 
 
+def _on_grid(fn, wi, wo):
+    """``fn`` as tabulated: 0 at horizon nodes (θ = π/2, ``geometry.above_horizon``)."""
+    wi, wo = np.broadcast_arrays(wi, wo)
+    return np.where(geo.above_horizon(wi[..., 2]) & geo.above_horizon(wo[..., 2]),
+                    fn(wi, wo), 0.0)
+
+
 def _rel(r, f):
     d = r - f
     return np.max(np.abs(d)) / np.max(np.abs(f)), np.sqrt(np.sum(d * d) / np.sum(f * f))
@@ -66,9 +73,9 @@ def test_isotropic_error_of_anisotropic_function_is_reported():
     red, rep = t.reduce("isotropic")
     ti, pi_, to, po = _grid_dirs(axes)
     wi, wo = geo.angles_to_directions(ti, pi_, to, po)
-    f = aniso_f(wi, wo)
+    f = _on_grid(aniso_f, wi, wo)
     # the φi average of 0.4 (wix^2 - wiy^2) on 12 uniform azimuths is 0: r = iso_f
-    mx, rms = _rel(iso_f(wi, wo), f)
+    mx, rms = _rel(_on_grid(iso_f, wi, wo), f)
     assert mx > 0.1  # clearly anisotropic, and reported as such
     assert rep["max_rel_error"] == pytest.approx(mx, rel=1e-9)
     assert rep["rms_rel_error"] == pytest.approx(rms, rel=1e-9)
@@ -115,8 +122,8 @@ def test_bilateral_exact_and_reported():
     red_u, rep_u = u.reduce("bilateral")
     ti, to, phid = _grid_dirs(u.axes)
     wi, wo = geo.isotropic_to_directions(ti, to, phid)
-    f = unilateral_f(wi, wo)
-    mx, rms = _rel(iso_f(wi, wo), f)  # the mean of f(φd) and f(-φd) is iso_f
+    f = _on_grid(unilateral_f, wi, wo)
+    mx, rms = _rel(_on_grid(iso_f, wi, wo), f)  # the mean of f(φd) and f(-φd) is iso_f
     assert mx > 0.01
     assert rep_u["max_rel_error"] == pytest.approx(mx, rel=1e-9)
     assert rep_u["rms_rel_error"] == pytest.approx(rms, rel=1e-9)
@@ -163,9 +170,10 @@ def test_reciprocal_exact_and_reported(axes_of):
     c = dict(zip([a.name for a in axes], _grid_dirs(axes), strict=True))
     wi, wo = coords_to_directions(red_n.axis_set, c)
     wi, wo = np.broadcast_to(wi, (len(c[axes[0].name]), 3)), np.broadcast_to(wo, wi.shape)
-    f = nonrecip_f(wi, wo)
-    r = iso_f(wi, wo) * (1 + 0.25 * (wi[:, 2] + wo[:, 2]))
-    np.testing.assert_allclose(np.asarray(red_n.values).ravel(), r, rtol=1e-12)
+    f = _on_grid(nonrecip_f, wi, wo)
+    r = _on_grid(iso_f, wi, wo) * (1 + 0.25 * (wi[:, 2] + wo[:, 2]))
+    # atol: below-horizon nodes (0) pick up ~1e-16 of interpolation rounding
+    np.testing.assert_allclose(np.asarray(red_n.values).ravel(), r, rtol=1e-12, atol=1e-14)
     mx, rms = _rel(r, f)
     assert mx > 0.01
     assert rep_n["max_rel_error"] == pytest.approx(mx, rel=1e-9)

@@ -316,8 +316,9 @@ def test_from_function_tabulates_exactly_at_grid_points(rng):
     assert t.shape == (4, 6, 4, 6, 2, 3, 2)
     ti, pi_, to, po, x, y, lam = np.meshgrid(*[a.values for a in axes], indexing="ij")
     wi, wo = geo.angles_to_directions(ti.ravel(), pi_.ravel(), to.ravel(), po.ravel())
-    ref = iso_f(wi, wo, lam.ravel(), x.ravel(), y.ravel()).reshape(t.shape)
-    np.testing.assert_allclose(t.values, ref, rtol=1e-14)
+    ref = iso_f(wi, wo, lam.ravel(), x.ravel(), y.ravel())
+    ref = np.where(geo.above_horizon(wi[:, 2]) & geo.above_horizon(wo[:, 2]), ref, 0.0)
+    np.testing.assert_allclose(t.values, ref.reshape(t.shape), rtol=1e-14)  # 0 at θ = π/2
     assert seen["args"][0][1] == 3 and len(set(s[0] for s in seen["args"])) == 1
     assert "from_function" in t.provenance["source"]
 
