@@ -4,6 +4,7 @@ pick the coarsest grid that meets a CIEDE2000 tolerance.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -12,13 +13,13 @@ import colour
 import numpy as np
 
 from brdf._checks import check_in_range
-from brdf.errors import BRDFValueError
+from brdf.errors import BRDFValueError, BRDFWarning
 
 from .spectrum import Spectrum, as_wavelengths
 from .weights import _resolve_light, white_point, xyz_weights
 
 __all__ = ["significant_bands", "choose_grid", "GridChoice", "reference_reflectances",
-           "delta_e00", "DEFAULT_STEPS"]
+           "delta_e00", "lab_white", "LAB_WHITE_MIN", "DEFAULT_STEPS"]
 
 #: candidate steps (nm) tried by :func:`choose_grid`, coarsest first
 DEFAULT_STEPS = (50.0, 40.0, 30.0, 25.0, 20.0, 15.0, 10.0, 8.0, 5.0, 4.0, 2.0, 1.0)
@@ -106,11 +107,68 @@ def reference_reflectances(n_random: int = 40, seed: int = 20240601) -> np.ndarr
     return np.array(cc + out)
 
 
+#: CIELAB divides each tristimulus value by the white's: a white whose smallest
+#: component is at or below this fraction of its largest (a 650 nm laser: Z/X = 1.6e-6,
+#: 700 nm: Z = 0) makes L*a*b* undefined or ill-conditioned (one part in 1e5 of the
+#: white moves b* by tens of units).  :func:`lab_white` then substitutes an
+#: equal-energy white of the same Y.
+LAB_WHITE_MIN = 1e-5
+
+
+def lab_white(white_xyz: Any, name: str = "white_xyz") -> tuple[np.ndarray, str | None]:
+    """The white to take CIELAB against, and why it differs from ``white_xyz``.
+
+    Returns ``(white, None)`` when every component of ``white_xyz`` is above
+    :data:`LAB_WHITE_MIN` times its largest, else ``([Y, Y, Y], reason)``: the
+    equal-energy (illuminant E) white of the same Y, with a one-line reason for a
+    warning or a report.
+
+    Raises
+    ------
+    BRDFValueError
+        ``white_xyz`` is not three finite numbers with Y > 0.
+
+    Examples
+    --------
+    >>> lab_white([2.769, 1.0, 0.0])[0].tolist()
+    [1.0, 1.0, 1.0]
+    >>> lab_white([0.9505, 1.0, 1.089])[1] is None
+    True
+    """
+    w = np.asarray(white_xyz, dtype=float)
+    if w.shape != (3,) or not np.all(np.isfinite(w)) or not w[1] > 0:
+        raise BRDFValueError(f"{name} must be three finite XYZ values with Y > 0; got {w.tolist()}")
+    if w.min() > LAB_WHITE_MIN * w.max():
+        return w, None
+    k = "XYZ"[int(np.argmin(w))]
+    reason = (f"{name} {np.round(w, 6).tolist()} has {k}/max = {w.min() / w.max():.3g} "
+              f"<= {LAB_WHITE_MIN:g}: CIELAB against it is undefined or ill-conditioned; "
+              "dE00 is taken against an equal-energy white of the same Y")
+    return np.full(3, w[1]), reason
+
+
 def delta_e00(xyz_a: np.ndarray, xyz_b: np.ndarray, white_xyz: np.ndarray) -> np.ndarray:
-    """CIEDE2000 between relative XYZ (white Y = 1) sets, through colour-science."""
-    xy = colour.XYZ_to_xy(white_xyz)
-    return np.asarray(colour.delta_E(colour.XYZ_to_Lab(xyz_a, xy), colour.XYZ_to_Lab(xyz_b, xy),
-                                     method="CIE 2000"))
+    """CIEDE2000 between relative XYZ (white Y = 1) sets, through colour-science.
+
+    Raises
+    ------
+    BRDFValueError
+        A white component <= 0 (CIELAB divides by it; see :func:`lab_white`) or a
+        non-finite result (NaN input), instead of returning NaN.
+    """
+    w = np.asarray(white_xyz, dtype=float)
+    if w.shape != (3,) or not np.all(w > 0) or not np.all(np.isfinite(w)):
+        raise BRDFValueError(
+            f"white_xyz must be three finite values > 0 (CIELAB divides by each); got "
+            f"{w.tolist()} (for a white with Z = 0, e.g. a red laser, use spectra.grids.lab_white)")
+    xy = colour.XYZ_to_xy(w)
+    de = np.asarray(colour.delta_E(colour.XYZ_to_Lab(xyz_a, xy), colour.XYZ_to_Lab(xyz_b, xy),
+                                   method="CIE 2000"))
+    if not np.all(np.isfinite(de)):
+        raise BRDFValueError(
+            f"dE00 is not finite for {int(np.sum(~np.isfinite(de)))} of {de.size} colour(s) "
+            "(NaN or Inf in xyz_a / xyz_b)")
+    return de
 
 
 @dataclass
@@ -123,11 +181,13 @@ class GridChoice:
     mean_de00: float
     tol: float
     per_light: dict = field(default_factory=dict)  # name -> (max, mean)
+    notes: list = field(default_factory=list)  # e.g. a white substituted (lab_white)
 
     def to_dict(self) -> dict:
         return {"wavelengths": self.wavelengths.tolist(), "step": self.step,
                 "max_de00": self.max_de00, "mean_de00": self.mean_de00, "tol": self.tol,
-                "per_light": {k: list(v) for k, v in self.per_light.items()}}
+                "per_light": {k: list(v) for k, v in self.per_light.items()},
+                "notes": list(self.notes)}
 
 
 def _aligned(lo: float, hi: float, step: float) -> np.ndarray:
@@ -146,7 +206,10 @@ def choose_grid(lights: Any, tol: float = 0.1, observer: str = "CIE 1931 2", *,
     candidate step (coarsest first) is scored on the test reflectances (default
     :func:`reference_reflectances`), sampled on the grid, against the same
     reflectances integrated at 1 nm, under every light; the first whose worst
-    dE00 is <= ``tol`` wins.
+    dE00 is <= ``tol`` wins.  A light whose white has a zero (or vanishing) X or Z,
+    such as a red laser, is scored against an equal-energy white of the same Y with
+    a :class:`~brdf.errors.BRDFWarning` (see :func:`lab_white`); a NaN dE00 is an
+    error, never a pass.
 
     Parameters
     ----------
@@ -186,9 +249,13 @@ def choose_grid(lights: Any, tol: float = 0.1, observer: str = "CIE 1931 2", *,
     if not keep.any():
         raise BRDFValueError("lights have zero visible energy: no grid can show them")
     lo, hi = _REF_GRID[keep][0], _REF_GRID[keep][-1]
-    refs = []
+    refs, notes = [], []
     for spd in spds:
-        refs.append((refl @ xyz_weights(spd, _REF_GRID, observer), white_point(spd, observer)))
+        wp, why = lab_white(white_point(spd, observer), f"white of light {spd.name!r}")
+        if why is not None:
+            warnings.warn(why, BRDFWarning, stacklevel=2)
+            notes.append(why)
+        refs.append((refl @ xyz_weights(spd, _REF_GRID, observer), wp))
     best = None
     for step in steps:
         grid = _aligned(lo, hi, float(step))
@@ -201,9 +268,10 @@ def choose_grid(lights: Any, tol: float = 0.1, observer: str = "CIE 1931 2", *,
         for spd, (ref, wp) in zip(spds, refs, strict=True):
             de = delta_e00(sampled @ xyz_weights(spd, grid, observer), ref, wp)
             per[spd.name or spd.key[:8]] = (float(de.max()), float(de.mean()))
-            worst = max(worst, float(de.max()))
+            worst = max(worst, float(de.max()))  # finite: delta_e00 refuses NaN
             means.append(float(de.mean()))
-        best = GridChoice(grid, float(step), worst, float(np.mean(means)), float(tol), per)
+        best = GridChoice(grid, float(step), worst, float(np.mean(means)), float(tol), per,
+                          notes)
         if worst <= tol:
             return best
     return best

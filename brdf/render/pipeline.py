@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .._checks import as_float_array, check_in_range
-from ..errors import BRDFValueError
+from ..errors import BRDFValueError, BRDFWarning
 from .intersect import intersect
 from .plan import Plan, make_plan
 from .scene import Scene, Sphere
@@ -101,14 +102,26 @@ def delta_e00(xyz_a: np.ndarray, xyz_b: np.ndarray, white_xyz: np.ndarray) -> np
 
     Both images and the white are divided by the white's Y, then
     ``spectra``'s CIEDE2000 (colour-science's ``XYZ_to_Lab`` and
-    ``delta_E(method="CIE 2000")``) is applied.
+    ``delta_E(method="CIE 2000")``) is applied.  A white with a vanishing X or Z
+    (a red laser: CIELAB undefined) is replaced by the equal-energy white of the
+    same Y, with a :class:`~brdf.errors.BRDFWarning` (``spectra.grids.lab_white``).
     """
+    de, why = _delta_e00_noted(xyz_a, xyz_b, white_xyz)
+    if why is not None:
+        warnings.warn(why, BRDFWarning, stacklevel=2)
+    return de
+
+
+def _delta_e00_noted(xyz_a, xyz_b, white_xyz):
+    """(dE00, reason the white was replaced or None); see :func:`delta_e00`."""
     from spectra.grids import delta_e00 as _de00
+    from spectra.grids import lab_white
 
     white = np.asarray(white_xyz, dtype=float)
     if not white[1] > 0:
         raise BRDFValueError(f"white_xyz must have Y > 0; got {white.tolist()}")
-    return _de00(np.asarray(xyz_a) / white[1], np.asarray(xyz_b) / white[1], white / white[1])
+    lab, why = lab_white(white / white[1])
+    return _de00(np.asarray(xyz_a) / white[1], np.asarray(xyz_b) / white[1], lab), why
 
 
 def _to_rgb(xyz: np.ndarray, space: str, white_balance, adaptation, plan: Plan) -> np.ndarray:
@@ -275,8 +288,11 @@ def render(scene: Scene, *, wavelengths=None, observer: str = "CIE 1931 2",
         _to_rgb(xyz_full, space, white_balance, adaptation, pl)  # same conversion cost
         report.seconds_full = time.perf_counter() - t1
         if pl.white_xyz[1] > 0:
-            de = delta_e00(xyz_full[hits.pixel], xyz_hits, pl.white_xyz)
+            de, why = _delta_e00_noted(xyz_full[hits.pixel], xyz_hits, pl.white_xyz)
+            if why is not None:
+                warnings.warn(f"compare_full: {why}", BRDFWarning, stacklevel=2)
             report.dE00_vs_full = {
+                "white": "scene" if why is None else "equal-energy",
                 "max": float(de.max()) if de.size else 0.0,
                 "mean": float(de.mean()) if de.size else 0.0,
                 "p99": float(np.percentile(de, 99)) if de.size else 0.0,
