@@ -18,8 +18,8 @@ from ._output import add_json_flag, add_quiet_flag, emit, to_jsonable
 HELP = "fit analytic models to a measured BRDF; report error against run time"
 
 _JSON_KEYS = ("model", "params", "stderr", "metrics", "fit_seconds", "eval_ns_per_sample",
-              "converged", "message", "loss", "aic", "bic", "rmse", "rel_error", "n_params",
-              "n_evaluations", "fixed", "model_dict")
+              "converged", "fit_status", "message", "loss", "aic", "bic", "rmse", "rel_error",
+              "n_params", "n_evaluations", "fixed", "model_dict")
 
 
 _DIFFUSE = ("lambert", "oren_nayar")
@@ -162,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
                    f"{r.metrics['rel_error_mean']:.3g}, BIC {r.bic:.6g}, "
                    f"fit {r.fit_seconds:.3f} s, "
                    f"eval {r.eval_ns_per_sample:.1f} ns/sample, "
-                   f"{'converged' if r.converged else 'NOT CONVERGED'}"
+                   f"{'converged' if r.converged else 'NOT CONVERGED (' + r.fit_status + ')'}"
                    + (f"; stored in {args.output}" if args.output else ""))
         emit(args, summary, payload_items[0])
     ok = all(r.converged for r in results) and not failed

@@ -19,6 +19,7 @@ from .._checks import describe
 from .._threads import numba_threads
 from ..errors import BRDFTypeError, BRDFValueError
 from .data import as_fit_data
+from .diagnose import bound_limited, diagnose
 from .initial import InitInfo, Start, inside, starting_points
 from .layout import Layout, current_values
 from .losses import check_loss, metrics
@@ -301,11 +302,13 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
     converged = bool(sol.status > 0)
     message = str(sol.message)
     at_bounds = _at_bounds(layout, u)
-    if at_bounds:
-        message += (f" (at a bound: {', '.join(at_bounds)}; the bounded map is flat there, "
-                    "so these values and their standard errors are only indicative)")
-    if rank < p:
-        message += f" (Jacobian rank {rank} < {p} free parameters: some are not determined)"
+    # the one place where "converged" gets its meaning (brdf.fit.diagnose)
+    diag = diagnose(fitted, fd.wi, fd.wo, fd.values[fd.mask], loss=loss,
+                    solver_converged=converged, rank=rank, n_free=p,
+                    at_bounds=bound_limited(layout, u, cov, at_bounds),
+                    wavelengths=fd.wavelengths)
+    converged = converged and diag.ok
+    message += "".join(f"; {line}" for line in diag.problems)
     return FitResult(
         model=fitted,
         layout=layout,
@@ -333,6 +336,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
               "start_values": _plain(current_values(model))},
         absolute_sigma=bool(absolute_sigma),
         at_bounds=at_bounds,
+        fit_status=diag.status,
+        diagnosis=diag.to_dict(),
         data_path=fd.path,
         data_provenance=fd.provenance,
         options={"spectral": spectral if isinstance(spectral, str) else list(spectral),

@@ -72,6 +72,9 @@ class FitResult:
     init: dict = field(default_factory=dict)
     absolute_sigma: bool = True
     at_bounds: list = field(default_factory=list)
+    #: "converged", or the failed checks of brdf.fit.diagnose joined by ","
+    fit_status: str = "converged"
+    diagnosis: dict = field(default_factory=dict)
     data_path: Path | None = None
     data_provenance: dict = field(default_factory=dict)
     options: dict = field(default_factory=dict)
@@ -177,6 +180,8 @@ class FitResult:
             "njev": self.njev,
             "converged": self.converged,
             "status": self.status,
+            "fit_status": self.fit_status,
+            "diagnosis": self.diagnosis,
             "message": self.message,
             "jacobian_rank": self.rank,
             "absolute_sigma": self.absolute_sigma,
@@ -193,7 +198,8 @@ class FitResult:
     def report(self) -> str:
         """A readable multi-line summary (parameters ± stderr, metrics, timings)."""
         lines = [f"Fit of {self.model_name} ({self.loss} loss): "
-                 f"{'converged' if self.converged else 'NOT CONVERGED'} - {self.message}"]
+                 f"{'converged' if self.converged else 'NOT CONVERGED'} "
+                 f"[{self.fit_status}] - {self.message}"]
         nb = "" if self.wavelengths is None else f" x {self.wavelengths.size} bands"
         lines.append(f"  data: {self.n_samples} samples{nb}, {self.n_values} values used; "
                      f"{self.theta.size} free parameters, Jacobian rank {self.rank}")

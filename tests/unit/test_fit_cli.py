@@ -59,7 +59,9 @@ def test_several_models_give_a_list(data_file, tmp_path, capsys):
     rc = main(["fit", str(data_file), "--model", "lambert", "--model", "oren_nayar",
                "--json", "--plot", str(png)])
     out = json.loads(capsys.readouterr().out)
-    assert rc == 0 and [o["model"] for o in out] == ["lambert", "oren_nayar"]
+    # oren_nayar lands at sigma = 0 (a bound) on these specular data: honestly rc 3
+    assert rc == 3 and [o["model"] for o in out] == ["lambert", "oren_nayar"]
+    assert out[1]["fit_status"] == "at_bound,rank_deficient"
     assert all(KEYS <= set(o) for o in out)
     assert png.read_bytes()[:4] == b"\x89PNG"
 
