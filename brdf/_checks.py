@@ -20,7 +20,13 @@ __all__ = [
     "check_finite",
     "check_in_range",
     "check_strictly_increasing",
+    "check_nanometres",
+    "WAVELENGTH_RANGE_NM",
 ]
+
+#: wavelengths the toolkit accepts (nm): UV to short-wave infrared.  Values outside
+#: are almost always another unit (0.55 µm, 5.5e-7 m, 18182 cm^-1).
+WAVELENGTH_RANGE_NM = (200.0, 3000.0)
 
 
 def describe(value: Any, limit: int = 60) -> str:
@@ -147,3 +153,25 @@ def check_strictly_increasing(arr: np.ndarray, name: str) -> None:
             f"{name} must be strictly increasing; {kind} values at index {i}, {i + 1}: "
             f"{arr[i]!r}, {arr[i + 1]!r}"
         )
+
+
+def check_nanometres(wl: Any, name: str) -> None:
+    """Raise unless every finite wavelength lies in 200-3000 nm (a unit trap guard).
+
+    Examples
+    --------
+    >>> try:
+    ...     check_nanometres([0.45, 0.55], "wl")
+    ... except ValueError as exc:
+    ...     print(exc)
+    wl must be in nanometres, within [200, 3000] nm; got 0.45 (micrometres? multiply by 1000)
+    """
+    arr = np.asarray(wl, dtype=float)
+    lo, hi = WAVELENGTH_RANGE_NM
+    bad = (arr < lo) | (arr > hi)
+    if np.any(bad):
+        v = float(arr[bad].ravel()[0])
+        hint = (" (micrometres? multiply by 1000)" if 0.2 <= v <= 3.0
+                else " (metres? multiply by 1e9)" if 2e-7 <= v <= 3e-6 else "")
+        raise BRDFValueError(
+            f"{name} must be in nanometres, within [{lo:g}, {hi:g}] nm; got {v!r}{hint}")

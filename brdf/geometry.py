@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import BRDFValueError
+
 __all__ = [
     "TWO_PI",
     "wrap_angle",
@@ -45,6 +47,7 @@ __all__ = [
     "difference_azimuth",
     "HORIZON_COS",
     "above_horizon",
+    "check_angles",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -88,16 +91,52 @@ def fold_angle(phi_d):
     return np.where(phi_d > np.pi, TWO_PI - phi_d, phi_d)
 
 
+#: rounding slack of the angle-range checks (rad)
+_ANGLE_SLACK = 1e-9
+
+
+def check_angles(theta, phi=None, names=("theta", "phi")) -> None:
+    """Refuse polar angles outside [0, π] and azimuths outside [-4π, 4π] (unit traps).
+
+    A polar angle of 45 or an azimuth of 90 is almost surely in degrees: the
+    error says "radians" and how to convert.  NaN passes through (it is not a unit
+    trap).  Rounding slack: 1e-9 rad.
+
+    Raises
+    ------
+    BRDFValueError
+    """
+    for value, name, hi, lo in ((theta, names[0], np.pi, 0.0),
+                                (phi, names[1], 2 * TWO_PI, -2 * TWO_PI)):
+        if value is None:
+            continue
+        a = np.asarray(value, dtype=float)
+        bad = (a < lo - _ANGLE_SLACK) | (a > hi + _ANGLE_SLACK)
+        if np.any(bad):
+            v = float(a[bad].ravel()[0])
+            span = "[0, π]" if name == names[0] else "[-4π, 4π]"
+            raise BRDFValueError(
+                f"{name} must be an angle in radians within {span}; got {v!r} "
+                f"(degrees? convert with numpy.radians: {v!r}° = {np.radians(v):.6g} rad)")
+
+
 def spherical_to_direction(theta, phi):
     """Unit vectors (..., 3) from polar angle ``theta`` and azimuth ``phi`` (radians).
 
+    Raises
+    ------
+    BRDFValueError
+        ``theta`` outside [0, π] or ``phi`` outside [-4π, 4π] (angles in degrees):
+        see :func:`check_angles`.
+
     Examples
     --------
-    >>> spherical_to_direction(0.0, 0.0)
-    array([0., 0., 1.])
+    >>> spherical_to_direction(0.0, 0.0).tolist()
+    [0.0, 0.0, 1.0]
     """
     theta = np.asarray(theta, dtype=float)
     phi = np.asarray(phi, dtype=float)
+    check_angles(theta, phi)
     s = np.sin(theta)
     return np.stack(np.broadcast_arrays(s * np.cos(phi), s * np.sin(phi), np.cos(theta)), axis=-1)
 
@@ -135,7 +174,25 @@ def difference_azimuth(wi, wo):
     pole_o = (xo == 0.0) & (yo == 0.0)
     if np.any(pole_i) or np.any(pole_o):
         xi, xo = np.where(pole_i, 1.0, xi), np.where(pole_o, 1.0, xo)
+    # within ~1e-150 of the pole the products below underflow into subnormals and
+    # lose their precision (θ = 5e-324 gave φd off by 0.5 rad): scale such horizontal
+    # parts by 2**600, which is exact and leaves the angle unchanged
+    xi, yi = _unsubnormal(xi, yi)
+    xo, yo = _unsubnormal(xo, yo)
     return np.arctan2(xi * yo - yi * xo, xi * xo + yi * yo)
+
+
+_TINY_HORIZONTAL = 1e-150
+_SCALE = 2.0 ** 600
+
+
+def _unsubnormal(x, y):
+    """(x, y) times 2**600 where both are below 1e-150 in magnitude (exact)."""
+    tiny = (np.abs(x) < _TINY_HORIZONTAL) & (np.abs(y) < _TINY_HORIZONTAL)
+    if not np.any(tiny):
+        return x, y
+    k = np.where(tiny, _SCALE, 1.0)
+    return x * k, y * k
 
 
 def angles_to_directions(theta_i, phi_i, theta_o, phi_o):
@@ -223,6 +280,8 @@ def half_diff_to_directions(theta_h, phi_h, theta_d, phi_d):
     In the half-vector frame wi is d = (θd, φd) and wo its reflection about the
     pole, (-dx, -dy, dz); both are rotated by θh about y, then by φh about z.
     """
+    check_angles(theta_h, phi_h, ("theta_h", "phi_h"))
+    check_angles(theta_d, phi_d, ("theta_d", "phi_d"))
     d = spherical_to_direction(theta_d, phi_d)
     theta_h = np.asarray(theta_h, dtype=float)
     phi_h = np.asarray(phi_h, dtype=float)

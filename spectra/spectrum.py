@@ -14,7 +14,7 @@ from colour.algebra import (
     SpragueInterpolator,
 )
 
-from brdf._checks import as_float_array, check_strictly_increasing, describe
+from brdf._checks import as_float_array, check_nanometres, check_strictly_increasing, describe
 from brdf.errors import BRDFTypeError, BRDFValueError
 
 from ._interp import interp1d, resolve_method
@@ -32,6 +32,7 @@ def as_wavelengths(value: Any, name: str = "wavelengths") -> np.ndarray:
     check_strictly_increasing(wl, name)
     if wl[0] <= 0:
         raise BRDFValueError(f"{name} must be positive (nm); got {describe(wl[0])} at index 0")
+    check_nanometres(wl, name)
     return wl
 
 

@@ -31,12 +31,30 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
 
 
-# CI runs hypothesis derandomised (a fixed example sequence): a red CI run is then
-# reproducible and a green one does not hinge on a lucky draw; locally it explores.
+# Hypothesis profiles (docs/models.md, "Testing"):
+# - "ci": derandomised (a fixed example sequence), loaded when $CI is set: a red CI
+#   run is reproducible and a green one does not hinge on a lucky draw;
+# - "free": random exploration with the failing example printed for replay
+#   (HYPOTHESIS_PROFILE=free); the default outside CI explores as well.
+# HYPOTHESIS_PROFILE names the profile explicitly and wins over $CI.
 import os  # noqa: E402
 
 from hypothesis import settings  # noqa: E402
 
 settings.register_profile("ci", derandomize=True, print_blob=True)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+settings.register_profile("free", derandomize=False, print_blob=True)
+_profile = os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else None)
+if _profile:
+    settings.load_profile(_profile)
+
+
+def pytest_collection_modifyitems(config, items):
+    """``@pytest.mark.extreme`` tests (long explorations) run only when ``-m`` names
+    them (``pytest -m extreme``); every other selection, ``-m "not slow"`` included,
+    skips them, so deselecting slow tests never turns the nightly set on."""
+    if "extreme" in (config.getoption("markexpr") or ""):
+        return
+    skip = pytest.mark.skip(reason="extreme exploration: run with -m extreme")
+    for item in items:
+        if "extreme" in item.keywords:
+            item.add_marker(skip)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_directions, as_float_array, check_in_range
+from .._checks import as_directions, as_float_array, check_in_range, check_nanometres
 from ..errors import BRDFTypeError, BRDFValueError
 
 __all__ = ["prepare", "wavelengths", "out_buffer"]
@@ -50,4 +50,5 @@ def wavelengths(wavelength, name="wavelength") -> np.ndarray:
     if wl.ndim != 1:
         raise BRDFValueError(f"{name} must be 1-D (nm, shape (L,)); got shape {wl.shape}")
     check_in_range(wl, name, 0.0, None, lo_open=True)
+    check_nanometres(wl, name)
     return wl

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .._checks import as_float_array, check_in_range, describe
+from .._checks import as_float_array, check_nanometres, describe
 from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 from ..geometry import above_horizon
 from ._inputs import out_buffer, prepare, wavelengths
@@ -212,7 +212,7 @@ class Model:
                 f"eval_pointwise needs one wavelength per direction pair; got {wl.shape[0]} "
                 f"wavelengths for {wi.shape[0]} pairs"
             )
-        check_in_range(wl, "wavelength", 0.0, None, lo_open=True)
+        check_nanometres(wl, "wavelength")
         if grid is None:
             nodes, index = np.unique(wl, return_inverse=True)
         else:

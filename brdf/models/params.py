@@ -27,7 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import as_float_array, check_in_range, check_strictly_increasing, describe
+from .._checks import (
+    as_float_array,
+    check_in_range,
+    check_nanometres,
+    check_strictly_increasing,
+    describe,
+)
 from ..errors import BRDFTypeError, BRDFValueError
 
 __all__ = ["Param", "SampledSpectrum", "resolve"]
@@ -131,6 +137,7 @@ class Param:
                     f"same length; got shapes {wl.shape} and {vals.shape}"
                 )
             check_strictly_increasing(wl, f"parameter {label!r} wavelengths")
+            check_nanometres(wl, f"parameter {label!r} wavelengths")
             check_in_range(vals, f"parameter {label!r} (spectrum values)", lo, hi)
             wl.setflags(write=False)
             vals.setflags(write=False)
@@ -181,7 +188,9 @@ def resolve(param: Param, value, wavelength: np.ndarray | None, label: str):
         if value.shape[0] != wavelength.shape[0]:
             raise BRDFValueError(
                 f"spectral parameter {label!r} has {value.shape[0]} values but wavelength has "
-                f"{wavelength.shape[0]}; give one value per wavelength"
+                f"{wavelength.shape[0]}; a list is matched to the bands by position, so give "
+                "one value per wavelength, or a spectrum that carries its wavelengths: "
+                "{'wavelengths': [...nm], 'values': [...]}"
             )
         return value
     if isinstance(value, SampledSpectrum):

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from .. import geometry as geo
-from .._checks import as_float_array, check_strictly_increasing, describe
+from .._checks import as_float_array, check_nanometres, check_strictly_increasing, describe
 from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 
 __all__ = [
@@ -152,8 +152,8 @@ class Axis:
                     f"{label} (polar angles) must lie in [0, π/2]; "
                     f"got range [{float(arr[0])!r}, {float(arr[-1])!r}]"
                 )
-        elif name == "wavelength" and arr[0] <= 0:
-            raise BRDFValueError(f"{label} must be positive (nm); got {float(arr[0])!r}")
+        elif name == "wavelength":
+            check_nanometres(arr, label)
         arr.flags.writeable = False
         self.name = name
         self.values = arr
