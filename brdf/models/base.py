@@ -258,9 +258,14 @@ class Model:
         [0, θc(φh)] with tan 2θc = cosθi / -(sinθi cos(φh - φi)), so the integrand
         is smooth on the domain; θh uses composite Gauss-Legendre on panels that
         double in width from 1/8 of the model's narrowest lobe (so exponents up to
-        1e6 and alpha down to 1e-4 are resolved); φh uses Gauss-Legendre panels
-        clustered around φi ± π/2, where θc turns fast at grazing incidence.
-        Accuracy ~1e-8 for smooth lobes, ~1e-4 for lobes with a kink (exponent 1).
+        1e6 and alpha down to 1e-4 are resolved) plus panels graded towards θc (the
+        boundary layer where wo grazes the horizon) and edges at total internal
+        reflection (dielectric eta < 1); φh uses Gauss-Legendre panels clustered
+        around φi ± π/2, where θc turns fast at grazing incidence, and where total
+        internal reflection enters.  Measured at θi = 89.9° against scipy's
+        adaptive cubature over wo (tests/regression/test_energy.py): GGX alpha = 1
+        6e-13, dielectric eta = 0.7 1.5e-5; ~1e-4 for lobes with a kink
+        (exponent 1, Oren-Nayar).
 
         Parameters
         ----------

@@ -37,9 +37,12 @@ class OrenNayar(Model):
     ``variant="qualitative"`` (default; Oren & Nayar 1994, eq. 30, as in PBRT):
     f_r = albedo/π (A + B max(0, cos(φi - φo)) sin α tan β), α = max(θi, θo),
     β = min(θi, θo), A = 1 - σ²/(2(σ²+0.33)), B = 0.45 σ²/(σ²+0.09), ``sigma`` the
-    slope-angle standard deviation in radians.  Not exactly energy conserving: its
-    albedo exceeds the ``albedo`` parameter at grazing incidence for small σ, by up to
-    0.8 % (σ = 0.1, θi -> 90°; measured in tests/properties/test_models_energy.py).
+    slope-angle standard deviation in radians.  Not exactly energy conserving (the
+    published formula, kept as PBRT and Mitsuba have it, not clamped): at grazing
+    incidence its directional albedo exceeds the ``albedo`` parameter, by at most
+    ~1.5 % (1.0151 at σ = 0.2, θi = 89.9°, scipy cubature in
+    tests/regression/test_energy.py; 1.1 % at θi = 85°).  Use
+    ``variant="fujii"`` where albedo <= 1 matters.
 
     ``variant="fujii"`` (Fujii 2012, energy-conserving form):
     f_r = albedo (A + B s/t), s = wi·wo - cosθi cosθo, t = max(cosθi, cosθo) where

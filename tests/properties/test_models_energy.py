@@ -183,13 +183,13 @@ def test_albedo_with_total_internal_reflection():
 @pytest.mark.parametrize("theta", [1.2, 1.45, 1.55])
 def test_oren_nayar_qualitative_energy_excess_is_bounded(theta):
     """The qualitative model (the default) is not exactly energy conserving at grazing
-    incidence: its excess stays below 1 % (0.8 % measured, documented in OrenNayar's
-    docstring); the "fujii" variant is in the <= 1 sweep."""
+    incidence: its excess stays below 1.6 % (1.53 % measured at σ = 0.2, documented in
+    OrenNayar's docstring); the "fujii" variant is in the <= 1 sweep."""
     worst = 0.0
-    for sigma in (0.05, 0.1, 0.3, 0.6, 1.0, 1.5):
+    for sigma in (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.6, 1.0, 1.5):
         m = models.create("oren_nayar", albedo=1.0, sigma=sigma)
         worst = max(worst, hemi_integral(m, theta, 1.0))
-    assert worst <= 1.01
+    assert worst <= 1.016
     assert worst > 1.0  # the excess is real, not a test artefact
 
 
