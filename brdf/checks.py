@@ -19,6 +19,7 @@ from ._checks import (
     as_float_array,
     check_finite,
     check_in_range,
+    check_nanometres,
     check_strictly_increasing,
     describe,
 )
@@ -28,6 +29,7 @@ __all__ = [
     "as_float_array",
     "as_directions",
     "check_finite",
+    "check_nanometres",
     "check_in_range",
     "check_strictly_increasing",
 ]

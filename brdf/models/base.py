@@ -19,8 +19,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .._checks import as_float_array, check_in_range, describe
+from .._checks import as_float_array, check_nanometres, describe
 from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
+from ..geometry import above_horizon
 from ._inputs import out_buffer, prepare, wavelengths
 from .params import Param, SampledSpectrum, resolve
 
@@ -235,7 +236,7 @@ class Model:
                 f"eval_pointwise needs one wavelength per direction pair; got {wl.shape[0]} "
                 f"wavelengths for {wi.shape[0]} pairs"
             )
-        check_in_range(wl, "wavelength", 0.0, None, lo_open=True)
+        check_nanometres(wl, "wavelength")
         if grid is None:
             nodes, index = np.unique(wl, return_inverse=True)
         else:
@@ -267,7 +268,7 @@ class Model:
         if (self._ZERO_BELOW and isinstance(out, np.ndarray) and out.shape == shape
                 and out.dtype == dt):
             return out
-        above = (wi[:, 2] > 0) & (wo[:, 2] > 0)
+        above = above_horizon(wi[:, 2]) & above_horizon(wo[:, 2])
         if len(shape) == 2:
             above = above[:, None]
         out = np.broadcast_to(np.asarray(out, dtype=dt), shape)
@@ -281,9 +282,14 @@ class Model:
         [0, θc(φh)] with tan 2θc = cosθi / -(sinθi cos(φh - φi)), so the integrand
         is smooth on the domain; θh uses composite Gauss-Legendre on panels that
         double in width from 1/8 of the model's narrowest lobe (so exponents up to
-        1e6 and alpha down to 1e-4 are resolved); φh uses Gauss-Legendre panels
-        clustered around φi ± π/2, where θc turns fast at grazing incidence.
-        Accuracy ~1e-8 for smooth lobes, ~1e-4 for lobes with a kink (exponent 1).
+        1e6 and alpha down to 1e-4 are resolved) plus panels graded towards θc (the
+        boundary layer where wo grazes the horizon) and edges at total internal
+        reflection (dielectric eta < 1); φh uses Gauss-Legendre panels clustered
+        around φi ± π/2, where θc turns fast at grazing incidence, and where total
+        internal reflection enters.  Measured at θi = 89.9° against scipy's
+        adaptive cubature over wo (tests/regression/test_energy.py): GGX alpha = 1
+        6e-13, dielectric eta = 0.7 1.5e-5; ~1e-4 for lobes with a kink
+        (exponent 1, Oren-Nayar).
 
         Parameters
         ----------

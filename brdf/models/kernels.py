@@ -25,6 +25,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..geometry import HORIZON_COS
+
 __all__ = ["constants", "mf_spectral", "mf_spectral_serial", "mf_paired", "mf_paired_serial",
            "spectral", "paired", "padded_width", "GGX", "BECKMANN", "FRESNEL_KINDS"]
 
@@ -37,7 +39,8 @@ _OPTS = dict(error_model="numpy", fastmath=False, cache=True)
 def constants(dtype) -> np.ndarray:
     """The literal constants of the kernels in ``dtype``."""
     return np.array(
-        [0.0, 0.5, 1.0, 2.0, 4.0, 1.0 / np.pi, 0.5 / np.sqrt(np.pi), np.finfo(dtype).tiny],
+        [0.0, 0.5, 1.0, 2.0, 4.0, 1.0 / np.pi, 0.5 / np.sqrt(np.pi), np.finfo(dtype).tiny,
+         HORIZON_COS],
         dtype=dtype,
     )
 
@@ -52,6 +55,14 @@ def _beckmann_m(wz, s2, K):
 @njit(inline="always", **_OPTS)
 def _geometry(wix, wiy, wiz, wox, woy, woz, ax2, ay2, iax2, iay2, norm, dist, corr, K):
     """(D G / (4 cosθi cosθo), cosθd) of one direction pair above the horizon."""
+    # renormalise wi, wo: float32 inputs have |w| - 1 ~ 1e-7, which tilts H = wi + wo
+    # (and cosθd = |H|/2) by ~1e-7/|H|, 1e-4 of f at grazing near-mirror pairs.
+    # 1/|w| = (3 - |w|²)/2 + O(ε²) for |w|² = 1 + ε: exact to 1e-12 at the 2e-6 that
+    # the input checks allow, at the cost of two flops instead of a sqrt and a divide
+    ni = K[1] * (K[2] + K[3] - (wix * wix + wiy * wiy + wiz * wiz))
+    no = K[1] * (K[2] + K[3] - (wox * wox + woy * woy + woz * woz))
+    wix, wiy, wiz = wix * ni, wiy * ni, wiz * ni
+    wox, woy, woz = wox * no, woy * no, woz * no
     hx = wix + wox
     hy = wiy + woy
     hz = wiz + woz
@@ -139,7 +150,7 @@ def _spectral_block(b, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1,
         width = n_pad if base + n_pad <= stop * n_wl else n_wl
         wiz = wi[n, 2]
         woz = wo[n, 2]
-        if wiz <= K[0] or woz <= K[0]:
+        if wiz <= K[8] or woz <= K[8]:  # the horizon rule (geometry.HORIZON_COS)
             for j in range(width):
                 flat[base + j] = K[0]
             continue
@@ -202,7 +213,7 @@ def mf_spectral_serial(wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl):
 def _paired_row(n, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1, p2, K, out):
     wiz = wi[n, 2]
     woz = wo[n, 2]
-    if wiz <= K[0] or woz <= K[0]:
+    if wiz <= K[8] or woz <= K[8]:  # the horizon rule (geometry.HORIZON_COS)
         out[n] = K[0]
         return
     g, c = _geometry(wi[n, 0], wi[n, 1], wiz, wo[n, 0], wo[n, 1], woz,
