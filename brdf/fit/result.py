@@ -462,6 +462,9 @@ def _from_dict(d: dict, theta, cov, corr, wl, path: Path) -> FitResult:
         data_provenance={"source": data.get("source")} if data.get("source") else {},
         options=d.get("options") or {}, channels=channels,
         colour_space=d.get("colour_space"),
+        fit_status=str(d.get("fit_status") or ("converged" if d.get("converged")
+                                               else "not converged")),
+        diagnosis=d.get("diagnosis") or {},
     )
 
 
