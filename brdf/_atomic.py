@@ -1,19 +1,70 @@
-"""Atomic file writes: write a temporary file beside the target, then rename.
+"""Atomic file writes and file locks.
 
-A crash leaves either the old file or the new one, never half of one
-(``../shared/CONVENTIONS.md``).  Every writer in the toolkit goes through
-:func:`atomic_path`.
+:func:`atomic_path` writes a temporary file beside the target, then renames it: a
+crash leaves either the old file or the new one, never half of one
+(``../shared/CONVENTIONS.md``).  Every writer in the toolkit goes through it.  The
+temporary is named ``.<name>.<pid>.<random><suffix>``; the next save to the same
+target removes those of processes that no longer run (a ``kill -9`` mid-save).
+
+:func:`file_lock` serialises the processes that update one file in place (fit-result
+collections, chain files, texel maps): ``fcntl.flock`` on a sidecar
+``.<name>.lock``; a second writer waits up to a bound, then gets one clear line.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import os
+import re
 import tempfile
+import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path"]
+from .errors import BRDFFileLockedError
+
+__all__ = ["atomic_path", "file_lock", "remove_stale_temporaries", "LOCK_TIMEOUT"]
+
+#: seconds a writer waits for another process's lock (``BRDF_LOCK_TIMEOUT`` overrides)
+LOCK_TIMEOUT = 120.0
+_held: dict[str, list] = {}  # lock path -> [fd, depth]: re-entrant within a process
+_held_guard = threading.Lock()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def remove_stale_temporaries(target: str | os.PathLike) -> list[Path]:
+    """Remove the temporaries of ``target`` left by processes that no longer run.
+
+    Returns the paths removed.  Temporaries of running processes (another save in
+    progress) and files not named by :func:`atomic_path` are left alone.
+    """
+    target = Path(target)
+    folder = target.parent if str(target.parent) else Path(".")
+    pattern = re.compile(r"^\." + re.escape(target.name) + r"\.(\d+)\.[A-Za-z0-9_]+\..*$")
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        m = pattern.match(entry.name)
+        if m and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+    return removed
 
 
 def _default_mode() -> int:
@@ -42,8 +93,9 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None) -> Iterato
     target = Path(target)
     folder = target.parent if str(target.parent) else Path(".")
     folder.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(target)
     fd, tmp_name = tempfile.mkstemp(
-        prefix=f".{target.name}.", suffix=suffix or ".tmp", dir=folder
+        prefix=f".{target.name}.{os.getpid()}.", suffix=suffix or ".tmp", dir=folder
     )
     os.close(fd)
     tmp = Path(tmp_name)
@@ -59,6 +111,91 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None) -> Iterato
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
+
+
+def _lock_timeout() -> float:
+    text = os.environ.get("BRDF_LOCK_TIMEOUT", "")
+    try:
+        return float(text) if text else LOCK_TIMEOUT
+    except ValueError:
+        return LOCK_TIMEOUT
+
+
+@contextlib.contextmanager
+def file_lock(target: str | os.PathLike, timeout: float | None = None) -> Iterator[Path]:
+    """Hold an exclusive lock on ``target`` (a sidecar ``.<name>.lock``) for the block.
+
+    Re-entrant within one process.  Another process waits for it at most ``timeout``
+    seconds (default :data:`LOCK_TIMEOUT` or ``BRDF_LOCK_TIMEOUT``).
+
+    Raises
+    ------
+    BRDFFileLockedError
+        Another process held the lock for the whole ``timeout``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "fits.h5"
+    >>> with file_lock(out) as lock:
+    ...     lock.name
+    '.fits.h5.lock'
+    """
+    target = Path(target)
+    folder = target.parent if str(target.parent) else Path(".")
+    folder.mkdir(parents=True, exist_ok=True)
+    lock = folder / f".{target.name}.lock"
+    key = os.path.realpath(lock)
+    with _held_guard:
+        entry = _held.get(key)
+        if entry is not None:
+            entry[1] += 1
+    if entry is None:
+        fd = _acquire(lock, target, _lock_timeout() if timeout is None else float(timeout))
+        with _held_guard:
+            _held[key] = entry = [fd, 1]
+    try:
+        yield lock
+    finally:
+        with _held_guard:
+            entry[1] -= 1
+            last = entry[1] == 0
+            if last:
+                del _held[key]
+        if last:  # remove the sidecar while still holding it, then let go
+            with contextlib.suppress(OSError):
+                os.unlink(lock)
+            fcntl.flock(entry[0], fcntl.LOCK_UN)
+            os.close(entry[0])
+
+
+def _acquire(lock: Path, target: Path, wait: float) -> int:
+    """flock ``lock`` (created on need); a sidecar removed by its last holder is made anew."""
+    deadline = time.monotonic() + wait
+    delay = 0.002
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            os.close(fd)
+            if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise
+            if time.monotonic() >= deadline:
+                raise BRDFFileLockedError(
+                    f"path {str(target)!r} is being written by another process (lock "
+                    f"{lock.name} held for more than {wait:g} s); wait for it to finish "
+                    "or write to another file") from None
+            time.sleep(delay)
+            delay = min(0.05, delay * 2)
+            continue
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            return fd
+        os.close(fd)  # we locked a sidecar its holder had just removed: take the new one
 
 
 def save_figure(fig, path: str | os.PathLike, **savefig_kwargs) -> Path:

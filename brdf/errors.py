@@ -15,6 +15,7 @@ __all__ = [
     "BRDFKeyError",
     "BRDFFileNotFoundError",
     "BRDFFormatError",
+    "BRDFFileLockedError",
     "BRDFWarning",
 ]
 
@@ -44,6 +45,10 @@ class BRDFFileNotFoundError(BRDFError, FileNotFoundError):
 
 class BRDFFormatError(BRDFError, ValueError):
     """A file exists but is not in the expected format or schema version."""
+
+
+class BRDFFileLockedError(BRDFError, TimeoutError):
+    """Another process holds the lock of a file this one must update."""
 
 
 class BRDFWarning(UserWarning):

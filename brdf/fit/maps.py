@@ -33,6 +33,7 @@ Blocks are ranges of the flat texel index ``ix * ny + iy``: block ``b`` holds
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import os
@@ -42,13 +43,15 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_path
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError, BRDFValueError
+from .. import _hdf5
+from .._atomic import file_lock
+from ..errors import BRDFKeyError, BRDFValueError
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "STATUS", "NOT_RUN", "NO_DATA", "FAILED", "create",
            "MapsWriter", "TexelMaps", "load_maps", "read_meta"]
 
-FORMAT = "brdf-texel-maps"
+FORMAT = _hdf5.format_name("texel-maps")  # earlier versions wrote "brdf-texel-maps"
+WRITER_WAIT = 5.0  # seconds a second writer waits for the lock before one clear line
 SCHEMA_VERSION = 1
 NOT_RUN, NO_DATA, FAILED = -12, -10, -11
 #: Meaning of the ``status`` codes (scipy.optimize.least_squares's, then ours).
@@ -118,9 +121,11 @@ def create(path: str | os.PathLike, *, x: np.ndarray, y: np.ndarray, labels: lis
     path = Path(path)
     nx, ny, p = x.size, y.size, len(labels)
     n_blocks = -(-(nx * ny) // block)
-    with atomic_path(path, suffix=".h5.tmp") as tmp, h5py.File(tmp, "w") as f:
+    # the arrays stay contiguous, without checksums: MapsWriter rewrites raw data only
+    with file_lock(path, timeout=WRITER_WAIT), \
+            _hdf5.atomic_h5(path, "texel-maps", version=SCHEMA_VERSION) as f:
         f.attrs.update(
-            format=FORMAT, schema_version=SCHEMA_VERSION, model=json.dumps(model),
+            model=json.dumps(model),
             loss=str(loss), labels=json.dumps(labels), names=json.dumps(names),
             options=json.dumps(options), source=json.dumps(source), block=int(block),
             n_blocks=int(n_blocks), created=_now(), toolkit_version=__version__,
@@ -160,24 +165,7 @@ def _create_mcmc(f, mcmc: dict) -> None:
 
 
 def _open(path: Path, mode: str):
-    import h5py
-
-    if not path.is_file():
-        raise BRDFFileNotFoundError(f"maps file {str(path)!r} does not exist")
-    try:
-        f = h5py.File(path, mode)
-    except OSError as exc:
-        raise BRDFFormatError(
-            f"cannot open maps file {str(path)!r} ({exc}); is another run writing it?") from exc
-    if f.attrs.get("format") != FORMAT:
-        fmt = f.attrs.get("format")
-        f.close()
-        raise BRDFFormatError(f"{str(path)!r} is not a texel-maps file (format {fmt!r}, "
-                              f"expected {FORMAT!r}); refusing to use it")
-    if int(f.attrs.get("schema_version", -1)) != SCHEMA_VERSION:
-        f.close()
-        raise BRDFFormatError(f"{str(path)!r} has an unsupported schema_version")
-    return f
+    return _hdf5.open_untrusted(path, "texel-maps", mode=mode)
 
 
 def read_meta(path: str | os.PathLike) -> dict:
@@ -208,7 +196,13 @@ class MapsWriter:
 
     def __init__(self, path: str | os.PathLike, *, fsync: bool = True) -> None:
         self.path = Path(path)
-        self._f = _open(self.path, "r+")
+        self._lock = contextlib.ExitStack()  # held until close(): one writer at a time
+        self._lock.enter_context(file_lock(self.path, timeout=WRITER_WAIT))
+        try:
+            self._f = _open(self.path, "r+")
+        except BaseException:
+            self._lock.close()
+            raise
         self._fsync = fsync
         self.ny = int(self._f["y"].shape[0])
         self.block = int(self._f.attrs["block"])
@@ -279,6 +273,7 @@ class MapsWriter:
         if self._f is not None:
             self._f.close()
             self._f = None
+        self._lock.close()
 
     def __enter__(self) -> MapsWriter:
         return self

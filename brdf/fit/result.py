@@ -22,20 +22,20 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_path
+from .. import _hdf5
+from .._atomic import file_lock
 from .._json import to_jsonable
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError, BRDFValueError
+from ..errors import BRDFFormatError, BRDFKeyError, BRDFValueError
 
 __all__ = ["FitResult", "load_result", "FORMAT", "SCHEMA_VERSION"]
 
-FORMAT = "brdf-fit"
+FORMAT = _hdf5.format_name("fit")  # earlier versions wrote "brdf-fit"
 SCHEMA_VERSION = 1
 
 
@@ -256,7 +256,6 @@ class FitResult:
         Path
             The file written.
         """
-        import h5py
 
         from .. import __version__
 
@@ -266,54 +265,33 @@ class FitResult:
             raise BRDFValueError(
                 f"name must be a non-empty HDF5 group name without '/'; got {name!r}"
             )
-        with atomic_path(path, suffix=".h5.tmp") as tmp:
-            if path.exists():
-                _check_format(path)
-                shutil.copyfile(path, tmp)
-                mode = "a"
-            else:
-                mode = "w"
-            with h5py.File(tmp, mode) as f:
-                f.attrs["format"] = FORMAT
-                f.attrs["schema_version"] = SCHEMA_VERSION
-                fits = f.require_group("fits")
-                if name in fits:
-                    del fits[name]
-                g = fits.create_group(name)
-                d = self.to_dict()
-                g.attrs.update(
-                    json=json.dumps(d), model=json.dumps(d["model_dict"]), loss=self.loss,
-                    converged=self.converged, message=self.message,
-                    fit_seconds=self.fit_seconds, eval_ns_per_sample=self.eval_ns_per_sample,
-                    toolkit_version=__version__,
-                    created=_dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
-                )
-                units = self.layout.units()
-                t = g.create_dataset("theta", data=self.theta)
-                t.attrs["labels"] = json.dumps(self.labels)
-                t.attrs["units"] = json.dumps(
-                    [units.get(lab.split("[")[0], "") for lab in self.labels])
-                g.create_dataset("stderr", data=np.sqrt(np.abs(np.diag(self.covariance))))
-                g.create_dataset("covariance", data=self.covariance)
-                g.create_dataset("correlation", data=self.correlation)
-                if self.wavelengths is not None:
-                    g.create_dataset("wavelengths", data=self.wavelengths).attrs["units"] = "nm"
+        # one writer at a time (a lock), each changing a copy (atomic): no fit is lost
+        with file_lock(path), _hdf5.atomic_h5(path, "fit", update=True) as f:
+            fits = f.require_group("fits")
+            if name in fits:
+                del fits[name]
+            g = fits.create_group(name)
+            d = self.to_dict()
+            g.attrs.update(
+                json=json.dumps(d), model=json.dumps(d["model_dict"]), loss=self.loss,
+                converged=self.converged, message=self.message,
+                fit_seconds=self.fit_seconds, eval_ns_per_sample=self.eval_ns_per_sample,
+                toolkit_version=__version__,
+                created=_dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
+            )
+            units = self.layout.units()
+            t = _hdf5.create_dataset(g, "theta", data=self.theta)
+            t.attrs["labels"] = json.dumps(self.labels)
+            t.attrs["units"] = json.dumps(
+                [units.get(lab.split("[")[0], "") for lab in self.labels])
+            _hdf5.create_dataset(g, "stderr",
+                                 data=np.sqrt(np.abs(np.diag(self.covariance))))
+            _hdf5.create_dataset(g, "covariance", data=self.covariance)
+            _hdf5.create_dataset(g, "correlation", data=self.correlation)
+            if self.wavelengths is not None:
+                _hdf5.create_dataset(g, "wavelengths",
+                                     data=self.wavelengths).attrs["units"] = "nm"
         return path
-
-
-def _check_format(path: Path) -> None:
-    import h5py
-
-    try:
-        with h5py.File(path, "r") as f:
-            fmt = f.attrs.get("format")
-    except OSError as exc:
-        raise BRDFFormatError(f"{str(path)!r} is not an HDF5 file: {exc}") from exc
-    if fmt != FORMAT:
-        raise BRDFFormatError(
-            f"{str(path)!r} is not a fit-results file (format {fmt!r}, expected {FORMAT!r}); "
-            "refusing to write into it"
-        )
 
 
 def load_result(path: str | Path, name: str | None = None) -> dict:
@@ -335,13 +313,9 @@ def load_result(path: str | Path, name: str | None = None) -> dict:
     ------
     BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError
     """
-    import h5py
-
     path = Path(path)
-    if not path.is_file():
-        raise BRDFFileNotFoundError(f"fit-results file {str(path)!r} does not exist")
-    _check_format(path)
-    with h5py.File(path, "r") as f:
+    label = repr(str(path))
+    with _hdf5.open_untrusted(path, "fit") as f:
         fits = f.get("fits")
         names = sorted(fits) if fits is not None else []
         if name is None:
@@ -351,6 +325,15 @@ def load_result(path: str | Path, name: str | None = None) -> dict:
         if name not in names:
             raise BRDFKeyError(f"{str(path)!r} has no fit {name!r}; it holds {names}")
         g = fits[name]
-        out = json.loads(g.attrs["json"])
-        out["covariance"] = g["covariance"][()].tolist()
+        try:
+            out = json.loads(g.attrs["json"])
+            out["covariance"] = _hdf5.read(g["covariance"], label).tolist()
+        except BRDFFormatError:
+            raise
+        except (KeyError, ValueError, TypeError, AttributeError) as exc:
+            raise BRDFFormatError(f"file {label}: fit {name!r} is incomplete or corrupt "
+                                  f"({type(exc).__name__}); expected what FitResult.save "
+                                  "writes") from None
+        if not isinstance(out, dict):
+            raise BRDFFormatError(f"file {label}: fit {name!r} holds no JSON object")
         return out

@@ -209,15 +209,11 @@ def _grid_of(read_positions, n: int):
 
 
 def _from_file(path: Path) -> TexelSource:
-    import h5py
+    from .. import _hdf5
 
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise BRDFFormatError(f"data {str(path)!r} is not an HDF5 file: {exc}") from exc
-    with f:
+    with _hdf5.open_untrusted(path) as f:
         fmt = f.attrs.get("format")
-        if fmt == "brdf-measurement":
+        if _hdf5.kind_of(fmt) == "measurement":
             if "positions" not in f:
                 raise BRDFValueError(
                     f"data {str(path)!r} has no positions: a per-texel fit needs a spatially "

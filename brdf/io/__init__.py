@@ -43,8 +43,11 @@ def detect_format(path: str | os.PathLike) -> str:
     p = Path(path)
     if not p.is_file():
         raise BRDFFileNotFoundError(f"path: no such file {str(p)!r}")
-    with open(p, "rb") as fh:
-        head = fh.read(512)
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(512)
+    except OSError as exc:
+        raise BRDFFormatError(f"path {str(p)!r} cannot be read ({exc.strerror})") from None
     from .merl import MERL_SHAPE
     from .tensor_file import MAGIC
 
@@ -65,19 +68,20 @@ def detect_format(path: str | os.PathLike) -> str:
     if text.lstrip().startswith("#"):
         return "scan"
     raise BRDFFormatError(
-        f"{p}: unrecognised format (first bytes {head[:16]!r}); expected an RGL .bsdf "
+        f"{p}: unrecognised format; expected an RGL .bsdf "
         "(tensor_file), a MERL .binary, a goniometer text scan ('#key value' header) "
         "or a toolkit HDF5 file"
     )
 
 
 def _hdf5_kind(p: Path) -> str:
-    import h5py
+    """``measure`` or ``store`` from the root ``format``, after :func:`brdf._hdf5.open_untrusted`
+    checked the file (a corrupt or hostile file is refused here, in one line)."""
+    from .. import _hdf5
 
-    with h5py.File(p, "r") as f:
+    with _hdf5.open_untrusted(p) as f:
         fmt = f.attrs.get("format", "")
-    fmt = fmt.decode() if isinstance(fmt, bytes) else str(fmt)
-    return "measure" if fmt == "brdf-measurement" else "store"
+    return "measure" if _hdf5.kind_of(fmt) == "measurement" else "store"
 
 
 def load(path: str | os.PathLike, format: str | None = None):

@@ -42,7 +42,7 @@ from ..errors import BRDFTypeError, BRDFValueError
 
 __all__ = ["Dataset", "open", "FORMAT", "SCHEMA_VERSION", "FLAG_SATURATED", "FLAG_BELOW_HORIZON"]
 
-FORMAT = "brdf-measurement"
+FORMAT = "brdf-toolkit/measurement"  # earlier versions wrote "brdf-measurement"
 SCHEMA_VERSION = 1
 FLAG_SATURATED = 1  #: the raw reading hit the detector's full scale
 FLAG_BELOW_HORIZON = 2  #: part of the aperture fell below the sample's horizon

@@ -1,21 +1,23 @@
-"""HDF5 reading and writing of measurement datasets (``brdf-measurement``, schema 1).
+"""HDF5 reading and writing of measurement datasets (``brdf-toolkit/measurement``, schema 1).
 
 The layout is documented in :meth:`brdf.measure.dataset.Dataset.save` and in
-``datasets/generated/README.md``.  Writes go through :func:`brdf._atomic.atomic_path`.
+``datasets/generated/README.md``.  Files are written by :func:`brdf._hdf5.atomic_h5`
+(atomic, fletcher32 checksums) and read by :func:`brdf._hdf5.open_untrusted`, which
+also reads the format name ``brdf-measurement`` of earlier versions.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
 import json
 import os
 from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from .._atomic import atomic_path
-from ..errors import BRDFFileNotFoundError, BRDFFormatError
-from .dataset import FORMAT, SCHEMA_VERSION, Dataset, _now
+from .. import __version__, _hdf5
+from ..errors import BRDFFormatError
+from .dataset import SCHEMA_VERSION, Dataset
 
 __all__ = ["write", "read"]
 
@@ -31,11 +33,11 @@ def write(ds: Dataset, path: str | os.PathLike) -> Path:
     rows = max(1, min(ds.n_samples, (256 * 1024) // (8 * max(1, ds.values[0].size))))
     prov = dict(ds.provenance)
     prov.setdefault("toolkit_version", __version__)
-    prov.setdefault("created", _now())
-    with atomic_path(path, suffix=".h5.tmp") as tmp, h5py.File(tmp, "w") as f:
+    prov.setdefault("created", _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat())
+    with _hdf5.atomic_h5(path, "measurement", version=SCHEMA_VERSION) as f:
         text = json.dumps(prov)
         f.attrs.update(
-            format=FORMAT, schema_version=SCHEMA_VERSION, quantity=ds.quantity,
+            quantity=ds.quantity,
             units=ds.units, n_samples=ds.n_samples,
             toolkit_version=str(prov["toolkit_version"]), created=str(prov["created"]),
             description="Scattered BRDF samples; see datasets/generated/README.md",
@@ -46,7 +48,7 @@ def write(ds: Dataset, path: str | os.PathLike) -> Path:
             f.create_dataset("provenance", data=text, dtype=h5py.string_dtype())
 
         def put(name, data, units, dim, **kw):
-            d = f.create_dataset(name, data=data, **kw)
+            d = _hdf5.create_dataset(f, name, data=data, **kw)
             d.attrs.update(units=units, dims=dim)
 
         frame = "unit vector x,y,z in the local frame (+z normal)"
@@ -70,65 +72,78 @@ def write(ds: Dataset, path: str | os.PathLike) -> Path:
             g = f.create_group("grid")
             g.attrs["order"] = ",".join(ds.grid["axes"])
             for k, v in ds.grid["axes"].items():
-                g.create_dataset(k, data=np.asarray(v, float)).attrs["units"] = (
+                _hdf5.create_dataset(g, k, data=np.asarray(v, float)).attrs["units"] = (
                     "rad" if k.startswith(("theta", "phi")) else "1")
-            g.create_dataset("index", data=ds.grid["index"]).attrs["dims"] = "sample,axis"
+            _hdf5.create_dataset(g, "index", data=ds.grid["index"]).attrs["dims"] = "sample,axis"
     ds.provenance = prov
     return path
 
 
-def _provenance_text(f) -> str:
+def _provenance_text(f, label: str) -> str:
     if "provenance" in f.attrs:
-        return str(f.attrs["provenance"])
-    if "provenance" in f:
-        raw = f["provenance"][()]
-        return raw.decode("utf-8") if isinstance(raw, bytes) else str(raw)
-    return "{}"
+        raw = f.attrs["provenance"]
+    elif "provenance" in f:
+        raw = _hdf5.read(f["provenance"], label)
+    else:
+        return "{}"
+    if isinstance(raw, bytes):
+        return raw.decode("utf-8", "replace")
+    if not isinstance(raw, str):
+        raise BRDFFormatError(f"file {label}: provenance is not a JSON string")
+    return raw
 
 
 def read(path: str | os.PathLike) -> Dataset:
     """Read a dataset written by :func:`write` (see :func:`brdf.measure.dataset.open`)."""
     import h5py
 
-    path = Path(path)
-    if not path.is_file():
-        raise BRDFFileNotFoundError(f"measurement dataset {str(path)!r} does not exist")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise BRDFFormatError(f"{str(path)!r} is not an HDF5 file: {exc}") from exc
-    with f:
-        fmt = f.attrs.get("format")
-        if fmt != FORMAT:
-            raise BRDFFormatError(
-                f"{str(path)!r} is not a measurement dataset (format attribute {fmt!r}, "
-                f"expected {FORMAT!r})"
-            )
-        version = int(f.attrs.get("schema_version", -1))
-        if version < 1 or version > SCHEMA_VERSION:
-            raise BRDFFormatError(
-                f"{str(path)!r} has schema_version {version}; this toolkit reads 1.."
-                f"{SCHEMA_VERSION}"
-            )
+    label = repr(os.fspath(path))
+    with _hdf5.open_untrusted(path, "measurement") as f:
 
-        def get(k):
-            return f[k][()] if k in f else None
+        def get(k, required=False):
+            if k not in f:
+                if required:
+                    raise BRDFFormatError(f"file {label} is incomplete: missing dataset {k!r}")
+                return None
+            if not isinstance(f[k], h5py.Dataset):
+                raise BRDFFormatError(f"file {label}: {k!r} is not a dataset")
+            return _hdf5.read(f[k], label)
 
         try:
             grid = None
             if "grid" in f:
                 g = f["grid"]
-                order = str(g.attrs["order"]).split(",")
-                grid = {"axes": {k: g[k][()] for k in order}, "index": g["index"][()]}
-            arrays = [f[k][()] for k in ("wi", "wo", "values", "sigma")]
-            quantity = str(f.attrs["quantity"])
-            prov = json.loads(_provenance_text(f))
+                order = _text(g.attrs["order"]).split(",")
+                grid = {"axes": {k: _hdf5.read(g[k], label) for k in order},
+                        "index": _hdf5.read(g["index"], label)}
+            arrays = [get(k, required=True) for k in ("wi", "wo", "values", "sigma")]
+            quantity = _text(f.attrs["quantity"])
+            prov = json.loads(_provenance_text(f, label))
+            if not isinstance(prov, dict):
+                raise BRDFFormatError(f"file {label}: provenance is not a JSON object")
+            optional = {k: get(k) for k in ("wavelengths", "positions", "flags", "exposure")}
         except KeyError as exc:
-            raise BRDFFormatError(f"{str(path)!r} is incomplete: missing {exc}") from exc
+            raise BRDFFormatError(f"file {label} is incomplete: missing {exc}") from None
         except json.JSONDecodeError as exc:
-            raise BRDFFormatError(f"{str(path)!r}: provenance is not valid JSON ({exc})") from exc
-        return Dataset(
-            *arrays, wavelengths=get("wavelengths"), positions=get("positions"),
-            flags=get("flags"), exposure=get("exposure"), quantity=quantity,
-            provenance=prov, grid=grid,
-        )
+            raise BRDFFormatError(f"file {label}: provenance is not valid JSON ({exc.msg} at "
+                                  f"character {exc.pos})") from None
+        except (OSError, ValueError, TypeError, RuntimeError) as exc:
+            if isinstance(exc, BRDFFormatError):
+                raise
+            raise BRDFFormatError(f"file {label}: the measurement dataset is corrupt "
+                                  f"({_hdf5._why(exc)})") from None
+    try:
+        return Dataset(*arrays, **optional, quantity=quantity, provenance=prov, grid=grid)
+    except (ValueError, TypeError, KeyError, IndexError) as exc:
+        if isinstance(exc, BRDFFormatError):
+            raise
+        raise BRDFFormatError(f"file {label} holds an invalid measurement dataset: "
+                              f"{_hdf5._why(exc)}") from None
+
+
+def _text(value) -> str:
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    if not isinstance(value, str):
+        raise BRDFFormatError(f"expected a string attribute; got {type(value).__name__}")
+    return value

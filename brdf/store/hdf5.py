@@ -4,9 +4,11 @@ Layout (documented in ``docs/store_format.md``)::
 
     /                 attrs format="brdf-toolkit/store", schema_version=1 (int),
                       quantity, axis_set
-    /values           the samples (float32/float64), chunked + gzip + shuffle,
-                      one dimension scale per axis; attrs quantity, units
-    /axes/<name>      float64 (n,), a dimension scale; attrs units, periodic
+    /values           the samples (float32/float64), chunked + gzip + shuffle +
+                      fletcher32, one dimension scale per axis; attrs quantity, units
+    /<name>           float64 (n,), a dimension scale, one per axis (netCDF-4
+                      coordinate variables; files of earlier versions keep them in
+                      /axes/<name>, which the reader follows too); attrs units, periodic
     /symmetry         attrs isotropic, bilateral, reciprocal, spatially_uniform, grey
     /provenance       attrs creator, version, source, ... (non-strings as JSON,
                       their keys listed in attr ``json_keys``)
@@ -21,16 +23,16 @@ from typing import Any
 import h5py
 import numpy as np
 
-from .._atomic import atomic_path
+from .. import _hdf5
 from .._checks import describe
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFTypeError, BRDFValueError
+from ..errors import BRDFFormatError, BRDFTypeError, BRDFValueError
 from .axes import Axis
 from .table import QUANTITIES, Table
 
 __all__ = ["SCHEMA_VERSION", "FORMAT", "save_table", "open", "chunk_shape"]
 
 SCHEMA_VERSION = 1
-FORMAT = "brdf-toolkit/store"
+FORMAT = _hdf5.format_name("store")
 _MIN_CHUNK = 10 * 1024
 _MAX_CHUNK = 1024 * 1024
 _INCIDENT = ("theta_i", "phi_i", "theta_h", "phi_h")
@@ -75,14 +77,19 @@ def _write_provenance(group: h5py.Group, provenance: dict) -> None:
     group.attrs["json_keys"] = json.dumps(json_keys)
 
 
-def _read_provenance(group: h5py.Group) -> dict:
-    json_keys = set(json.loads(group.attrs.get("json_keys", "[]")))
-    out = {}
-    for key, value in group.attrs.items():
-        if key == "json_keys":
-            continue
-        value = value.decode() if isinstance(value, bytes) else str(value)
-        out[key] = json.loads(value) if key in json_keys else value
+def _read_provenance(group: h5py.Group, label: str = "?") -> dict:
+    try:
+        json_keys = set(json.loads(group.attrs.get("json_keys", "[]")))
+        out = {}
+        for key, value in group.attrs.items():
+            if key == "json_keys":
+                continue
+            value = value.decode() if isinstance(value, bytes) else str(value)
+            out[key] = json.loads(value) if key in json_keys else value
+    except (ValueError, TypeError) as exc:  # JSONDecodeError is a ValueError
+        raise BRDFFormatError(f"file {label}: provenance holds malformed JSON "
+                              f"({type(exc).__name__}); expected the JSON the writer stores"
+                              ) from None
     return out
 
 
@@ -102,40 +109,38 @@ def save_table(
         raise BRDFTypeError(f"path must be a str or os.PathLike; got {describe(path)}")
     names, shape = table.names, table.shape
     dtype = np.dtype(table.values.dtype)
-    with atomic_path(path, suffix=".h5.tmp") as tmp:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["schema_version"] = np.int64(SCHEMA_VERSION)
-            f.attrs["quantity"] = table.quantity
-            f.attrs["axis_set"] = table.axis_set
-            ds = f.create_dataset(
-                "values",
-                shape=shape,
-                dtype=dtype,
-                chunks=chunk_shape(names, shape, dtype.itemsize),
-                compression=compression,
-                compression_opts=compression_opts if compression else None,
-                shuffle=compression is not None,
-            )
-            if table.is_lazy:
-                for i in range(shape[0]):
-                    ds[i] = table.values[i]
-            else:
-                ds[...] = table.values
-            ds.attrs["quantity"] = table.quantity
-            ds.attrs["units"] = QUANTITIES[table.quantity]
-            g = f.create_group("axes")
-            for k, a in enumerate(table.axes):
-                scale = g.create_dataset(a.name, data=a.values)
-                scale.attrs["units"] = a.units
-                scale.attrs["periodic"] = np.bool_(a.periodic)
-                scale.make_scale(a.name)
-                ds.dims[k].attach_scale(scale)
-                ds.dims[k].label = a.name
-            sym = f.create_group("symmetry")
-            for key, flag in table.symmetry.items():
-                sym.attrs[key] = np.bool_(flag)
-            _write_provenance(f.create_group("provenance"), table.provenance)
+    with _hdf5.atomic_h5(path, "store", version=SCHEMA_VERSION) as f:
+        f.attrs["quantity"] = table.quantity
+        f.attrs["axis_set"] = table.axis_set
+        ds = _hdf5.create_dataset(
+            f,
+            "values",
+            shape=shape,
+            dtype=dtype,
+            chunks=chunk_shape(names, shape, dtype.itemsize),
+            compression=compression,
+            compression_opts=compression_opts if compression else None,
+            shuffle=compression is not None,
+        )
+        if table.is_lazy:
+            for i in range(shape[0]):
+                ds[i] = table.values[i]
+        else:
+            ds[...] = table.values
+        ds.attrs["quantity"] = table.quantity
+        ds.attrs["units"] = QUANTITIES[table.quantity]
+        for k, a in enumerate(table.axes):
+            # at the root, named as the dimension: a netCDF-4 coordinate variable
+            scale = _hdf5.create_dataset(f, a.name, data=a.values)
+            scale.attrs["units"] = a.units
+            scale.attrs["periodic"] = np.bool_(a.periodic)
+            scale.make_scale(a.name)
+            ds.dims[k].attach_scale(scale)
+            ds.dims[k].label = a.name
+        sym = f.create_group("symmetry")
+        for key, flag in table.symmetry.items():
+            sym.attrs[key] = np.bool_(flag)
+        _write_provenance(f.create_group("provenance"), table.provenance)
 
 
 def _attr_str(obj: Any, key: str, where: str) -> str:
@@ -182,46 +187,38 @@ def open(path: Any) -> Table:  # noqa: A001 - the public name the contract fixes
     ...     t.is_lazy, t.shape
     (True, (2, 2, 2))
     """
-    label = describe(path) if not isinstance(path, (str, os.PathLike)) else repr(os.fspath(path))
     if isinstance(path, (str, os.PathLike)):
-        if not os.path.exists(path):
-            raise BRDFFileNotFoundError(f"path {label}: no such file")
-        if os.path.isdir(path):
-            raise BRDFFormatError(f"path {label} is a folder, expected an HDF5 store file")
-        if not h5py.is_hdf5(path):
+        label = repr(os.fspath(path))
+        f = _hdf5.open_untrusted(path, "store")
+    else:  # a file object: h5py reads through it; the same checks, without the probe
+        label = describe(path)
+        try:
+            f = h5py.File(path, "r")
+        except (OSError, ValueError, TypeError) as exc:
             raise BRDFFormatError(
-                f"path {label} is not an HDF5 file (expected a store file written by Table.save)"
-            )
-    try:
-        f = h5py.File(path, "r")
-    except (OSError, ValueError, TypeError) as exc:
-        raise BRDFFormatError(f"path {label} could not be opened as HDF5: {exc}") from exc
+                f"path {label} could not be opened as HDF5 ({_hdf5._why(exc)}); "
+                "expected a store table") from None
+        try:
+            _hdf5.check_untrusted(f, "store", label)
+        except BaseException:
+            f.close()
+            raise
     try:
         return _read(f, label)
+    except BRDFFormatError:
+        f.close()
+        raise
+    except (OSError, ValueError, RuntimeError, KeyError, TypeError) as exc:
+        f.close()
+        raise BRDFFormatError(f"file {label}: the store table is corrupt ({_hdf5._why(exc)})"
+                              ) from None
     except BaseException:
         f.close()
         raise
 
 
 def _read(f: h5py.File, label: str) -> Table:
-    fmt = f.attrs.get("format")
-    fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
-    if fmt != FORMAT:
-        raise BRDFFormatError(
-            f"file {label} is HDF5 but not a store file: attribute format is "
-            f"{fmt!r}, expected {FORMAT!r}"
-        )
-    version = f.attrs.get("schema_version")
-    if (
-        version is None
-        or not np.issubdtype(np.asarray(version).dtype, np.integer)
-        or int(version) != SCHEMA_VERSION
-    ):
-        raise BRDFFormatError(
-            f"file {label} has schema_version {version!r}; this toolkit "
-            f"reads schema_version {SCHEMA_VERSION}"
-        )
-    if "values" not in f:
+    if not isinstance(f.get("values"), h5py.Dataset):
         raise BRDFFormatError(f"file {label} lacks the dataset 'values'")
     ds = f["values"]
     quantity = _attr_str(f, "quantity", f"file {label}")
@@ -234,11 +231,14 @@ def _read(f: h5py.File, label: str) -> Table:
             )
         scale = dim[0]
         name = dim.label or scale.name.rsplit("/", 1)[-1]
+        if not isinstance(scale, h5py.Dataset) or scale.ndim != 1 or scale.dtype.kind not in "fiu":
+            raise BRDFFormatError(f"file {label}: the scale of dimension {k} ({name!r}) is not "
+                                  "a 1-D numeric dataset")
         try:
             axes.append(
                 Axis(
                     name,
-                    scale[()],
+                    _hdf5.read(scale, label),
                     _attr_str(scale, "units", f"axis {name!r}"),
                     periodic=bool(scale.attrs.get("periodic", False)),
                 )
@@ -249,7 +249,8 @@ def _read(f: h5py.File, label: str) -> Table:
     symmetry = (
         {k: bool(sym.attrs.get(k, False)) for k in ("bilateral", "reciprocal")} if sym else {}
     )
-    provenance = _read_provenance(f["provenance"]) if "provenance" in f else {}
-    table = Table(axes, ds, quantity, provenance, symmetry)
+    prov = f.get("provenance")
+    provenance = _read_provenance(prov, label) if isinstance(prov, h5py.Group) else {}
+    table = Table(axes, _hdf5.checked(ds, label), quantity, provenance, symmetry)
     table._file = f
     return table

@@ -56,7 +56,7 @@ def test_large_provenance_round_trips(tmp_path, rng):
 def test_file_is_self_describing(tmp_path, rng):
     path = _dataset(rng).save(tmp_path / "d.h5")
     with h5py.File(path, "r") as f:
-        assert f.attrs["format"] == "brdf-measurement"
+        assert f.attrs["format"] == "brdf-toolkit/measurement"
         assert int(f.attrs["schema_version"]) == measure.dataset.SCHEMA_VERSION
         assert f.attrs["units"] == "sr^-1"
         assert json.loads(f.attrs["provenance"])["source"]["type"] == "lambert"

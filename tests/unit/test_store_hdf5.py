@@ -171,7 +171,7 @@ def test_bad_files(tmp_path, rng):
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:
         f["x"] = np.arange(3)
-    with pytest.raises(BRDFFormatError, match="not a store file"):
+    with pytest.raises(BRDFFormatError, match="not a store table"):
         bs.open(other)
     t = _table(rng)
     for version in (2, 0, "1", 1.0):
@@ -184,7 +184,7 @@ def test_bad_files(tmp_path, rng):
     broken = tmp_path / "broken.h5"
     t.save(broken)
     with h5py.File(broken, "r+") as f:
-        f["axes/phi_d"][0] = 5.0  # no longer increasing
+        f["phi_d"][0] = 5.0  # no longer increasing
     with pytest.raises(BRDFFormatError, match="axis 'phi_d' is invalid"):
         bs.open(broken)
     with pytest.raises(BRDFFormatError):

@@ -236,7 +236,7 @@ def test_file_layout_is_self_describing(exact_file, tmp_path):
     out = tmp_path / "m.h5"
     fit_texels("blinn_phong", exact_file, out, block=4, **RUN)
     with h5py.File(out, "r") as f:
-        assert f.attrs["format"] == "brdf-texel-maps" and f["params"].shape == (NX, NY, 3)
+        assert f.attrs["format"] == "brdf-toolkit/texel-maps" and f["params"].shape == (NX, NY, 3)
         assert f["params"].attrs["dims"] == "x,y,parameter"
         assert [s.decode() for s in f["parameter"][()]] == ["kd", "ks", "exponent"]
         assert f["done"][()].tolist() == [1, 1] and f["params"].chunks is None

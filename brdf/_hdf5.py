@@ -1,0 +1,426 @@
+"""The one HDF5 layer: safe opening of untrusted files, one format rule, one writer.
+
+Every HDF5 file of the toolkit (store tables, measurement datasets, fit results,
+texel maps, chain files) is read through :func:`open_untrusted` and written through
+:func:`atomic_h5` (``docs/store_format.md``, section "Files the toolkit reads").
+
+Reading, before libhdf5 parses anything it need not:
+
+1. the signature and the superblock's end-of-file address are checked against the
+   real file size with plain Python (:func:`brdf._h5walk.superblock`);
+2. a file whose superblock has no checksums (version 0 or 1: written by other
+   software, by emcee, or by earlier toolkit versions) is probed first in a child
+   process with a time limit (:func:`probe`): libhdf5 can spin forever or crash on a
+   corrupt file of that kind, and then only the child dies.  Files the toolkit writes
+   now (superblock 2, metadata checksummed by libhdf5) skip the probe;
+   ``BRDF_HDF5_PROBE=always`` or ``never`` overrides the rule;
+3. every link is listed (never followed): external and soft links, external storage
+   and virtual datasets are refused, as is any dataset whose claimed size exceeds the
+   memory budget (:func:`memory_budget`, 2 GiB by default, ``BRDF_MEMORY_BUDGET``) or,
+   for data stored without compression, the file size;
+4. the root attributes ``format`` (``"brdf-toolkit/<kind>"``, or the name an earlier
+   version wrote) and ``schema_version`` (an integer scalar, at most the reader's) are
+   checked by :func:`check_format`.
+
+Every failure is a :class:`~brdf.errors.BRDFFormatError` (or
+:class:`~brdf.errors.BRDFFileNotFoundError`) of one line naming the file and what was
+expected; messages never quote the file's bytes.
+
+Writing: :func:`atomic_h5` writes a temporary file (superblock 2, :data:`LIBVER`)
+beside the target and renames it (:func:`brdf._atomic.atomic_path`); datasets made by
+:func:`create_dataset` carry the fletcher32 checksum filter, which libhdf5 verifies on
+every read (a mismatch becomes a ``BRDFFormatError`` in :func:`read`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._atomic import atomic_path
+from ._h5walk import Refusal, superblock, walk
+from .errors import BRDFError, BRDFFileNotFoundError, BRDFFormatError, BRDFValueError
+
+__all__ = [
+    "KINDS", "format_name", "memory_budget", "require_memory", "open_untrusted",
+    "check_format", "atomic_h5", "create_dataset", "read", "probe", "PROBE_TIMEOUT",
+]
+
+#: kind -> (the newest schema_version this toolkit writes, what a user calls the file)
+KINDS = {
+    "store": (1, "store table"),
+    "measurement": (1, "measurement dataset"),
+    "fit": (1, "fit-results file"),
+    "texel-maps": (1, "texel-maps file"),
+    "chains": (1, "chain file"),
+}
+#: format names written by earlier versions, read as the kind they stand for
+LEGACY = {"brdf-toolkit/store": "store", "brdf-measurement": "measurement",
+          "brdf-fit": "fit", "brdf-texel-maps": "texel-maps"}
+PROBE_TIMEOUT = 10.0
+#: superblock 2 and checksummed object headers; not 3, whose "open for write" flag a
+#: killed writer would leave set (files updated in place must reopen after kill -9)
+LIBVER = ("v108", "latest")
+_WALKER = Path(__file__).with_name("_h5walk.py")
+_DEFAULT_BUDGET = 2 << 30
+_probed: set = set()
+
+
+def format_name(kind: str) -> str:
+    """The ``format`` attribute of a toolkit file of ``kind``: ``"brdf-toolkit/<kind>"``."""
+    if kind not in KINDS:
+        raise BRDFValueError(f"kind must be one of {sorted(KINDS)}; got {kind!r}")
+    return f"brdf-toolkit/{kind}"
+
+
+def kind_of(fmt: Any) -> str | None:
+    """The kind a ``format`` attribute names (new or legacy spelling), or None."""
+    if isinstance(fmt, bytes):
+        fmt = fmt.decode("utf-8", "replace")
+    if not isinstance(fmt, str):
+        return None
+    if fmt in LEGACY:
+        return LEGACY[fmt]
+    if fmt.startswith("brdf-toolkit/") and fmt[13:] in KINDS:
+        return fmt[13:]
+    return None
+
+
+def memory_budget() -> int:
+    """Bytes one array may take: ``BRDF_MEMORY_BUDGET`` (bytes, or with KiB/MiB/GiB), else 2 GiB."""
+    text = os.environ.get("BRDF_MEMORY_BUDGET", "").strip()
+    if not text:
+        return _DEFAULT_BUDGET
+    units = {"kib": 1 << 10, "mib": 1 << 20, "gib": 1 << 30, "tib": 1 << 40}
+    low = text.lower()
+    scale = next((v for k, v in units.items() if low.endswith(k)), 1)
+    number = low[:-3] if scale != 1 else low
+    try:
+        value = int(float(number) * scale)
+    except ValueError:
+        raise BRDFValueError(
+            f"BRDF_MEMORY_BUDGET must be a size in bytes (e.g. 4GiB); got {text!r}") from None
+    if value <= 0:
+        raise BRDFValueError(f"BRDF_MEMORY_BUDGET must be positive; got {text!r}")
+    return value
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.3g} GiB"
+
+
+def require_memory(nbytes: float, argument: str, value: Any) -> None:
+    """Refuse, before allocating, work whose arrays would need more than the budget.
+
+    Raises
+    ------
+    BRDFValueError
+        ``nbytes`` exceeds :func:`memory_budget`; the message names the argument,
+        its value and the budget.
+    """
+    budget = memory_budget()
+    if not np.isfinite(nbytes) or nbytes > budget:
+        raise BRDFValueError(
+            f"{argument} {value!r} needs about {_gib(nbytes)} of memory, more than the budget "
+            f"of {_gib(budget)} (set BRDF_MEMORY_BUDGET to allow more)")
+
+
+def _label(path) -> str:
+    return repr(os.fspath(path))
+
+
+def _probe_mode() -> str:
+    mode = os.environ.get("BRDF_HDF5_PROBE", "auto").strip().lower() or "auto"
+    if mode not in ("auto", "always", "never"):
+        raise BRDFValueError(f"BRDF_HDF5_PROBE must be auto, always or never; got {mode!r}")
+    return mode
+
+
+def probe(path: str | os.PathLike, budget: int | None = None,
+          timeout: float = PROBE_TIMEOUT) -> str | None:
+    """Open ``path`` in a child process that lists its metadata; None if that succeeded.
+
+    Otherwise a one-line reason: the child refused the file, raised, ran out of
+    time (it is killed) or died by a signal.  Costs one interpreter start plus h5py's
+    import (about 0.3 s here; see ``docs/store_format.md``).
+    """
+    budget = memory_budget() if budget is None else budget
+    try:
+        res = subprocess.run(
+            [sys.executable, "-I", str(_WALKER), os.fspath(path), str(budget)],
+            capture_output=True, text=True, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired:
+        return (f"libhdf5 did not finish reading its metadata within {timeout:g} s "
+                "(a corrupt file)")
+    if res.returncode < 0:
+        return f"libhdf5 crashed reading it (signal {-res.returncode}; a corrupt file)"
+    try:
+        out = json.loads(res.stdout.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        return f"the probe process failed (exit {res.returncode})"
+    if out.get("ok"):
+        return None
+    return out.get("refusal") or f"libhdf5 cannot read it ({out.get('error')})"
+
+
+def _expected(kind: str | None) -> str:
+    if kind is None:
+        return "an HDF5 file"
+    return f"a {KINDS[kind][1]} (format {format_name(kind)!r})"
+
+
+def open_untrusted(path: str | os.PathLike, kind: str | None = None, *, mode: str = "r",
+                   budget: int | None = None, probe_mode: str | None = None):
+    """Open an HDF5 file someone handed us, after the checks of the module docstring.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    kind : str, optional
+        A key of :data:`KINDS`: also check ``format`` and ``schema_version``.
+    mode : {"r", "r+"}
+        ``"r+"`` for files updated in place (texel maps, chain files).
+    budget : int, optional
+        Bytes one dataset may claim; default :func:`memory_budget`.
+    probe_mode : {"auto", "always", "never"}, optional
+        When to probe in a child process first; default ``BRDF_HDF5_PROBE`` or "auto".
+
+    Returns
+    -------
+    h5py.File
+        Open; the caller closes it (``with``).
+
+    Raises
+    ------
+    BRDFFileNotFoundError, BRDFFormatError
+    """
+
+    if not isinstance(path, (str, os.PathLike)):
+        raise BRDFValueError(f"path must be a str or os.PathLike; got {type(path).__name__}")
+    label, expected = _label(path), _expected(kind)
+    if not os.path.exists(path):
+        raise BRDFFileNotFoundError(f"path {label} does not exist (no such file; "
+                                    f"expected {expected})")
+    if os.path.isdir(path):
+        raise BRDFFormatError(f"path {label} is a folder; expected {expected}")
+    budget = memory_budget() if budget is None else int(budget)
+    try:
+        sb = superblock(path)
+    except Refusal as exc:
+        raise BRDFFormatError(f"path {label}: {exc}; expected {expected}") from None
+    except OSError as exc:
+        raise BRDFFormatError(f"path {label} cannot be read ({exc.strerror}); "
+                              f"expected {expected}") from None
+    pmode = probe_mode or _probe_mode()
+    if pmode == "always" or (pmode == "auto" and sb["version"] < 2):
+        st = os.stat(path)
+        key = (os.path.realpath(path), st.st_ino, st.st_size, st.st_mtime_ns, budget)
+        if key not in _probed:  # a file probed once in this process is not probed again
+            reason = probe(path, budget)
+            if reason is not None:
+                raise BRDFFormatError(f"path {label}: {reason}; expected {expected}")
+            _probed.add(key)
+    try:
+        f = _file_class()(path, mode)
+        f._brdf_label, f._brdf_expected = label, expected
+    except (OSError, ValueError, RuntimeError, KeyError) as exc:
+        raise BRDFFormatError(f"path {label} cannot be opened as HDF5 ({_why(exc)}); "
+                              f"expected {expected}") from None
+    try:
+        check_untrusted(f, kind, label, budget, sb["size"])
+    except BaseException:
+        f.close()
+        raise
+    return f
+
+
+def check_untrusted(f, kind: str | None, label: str, budget: int | None = None,
+                    size: int | None = None) -> None:
+    """Stages 3 and 4 of the module docstring on an open file (e.g. one read through a
+    file object, where the superblock check and the probe do not apply)."""
+    expected = _expected(kind)
+    budget = memory_budget() if budget is None else int(budget)
+    if size is None:
+        size = int(f.id.get_filesize())
+    try:
+        walk(f, budget, size)
+        if kind is not None:
+            check_format(f, kind, label)
+    except Refusal as exc:
+        raise BRDFFormatError(f"path {label}: {exc}; expected {expected}") from None
+    except BRDFFormatError:
+        raise
+    except (OSError, ValueError, RuntimeError, KeyError, TypeError) as exc:
+        raise BRDFFormatError(f"path {label}: its HDF5 metadata is corrupt ({_why(exc)}); "
+                              f"expected {expected}") from None
+
+
+#: what a reader raises on a file whose layout it did not expect
+_CORRUPT = (OSError, ValueError, RuntimeError, KeyError, TypeError, IndexError, AttributeError)
+_File = None
+
+
+def _file_class():
+    """``h5py.File`` whose ``with`` block turns a reader's error on odd content into one line."""
+    global _File
+    if _File is None:
+        import h5py
+
+        class File(h5py.File):
+            _brdf_label = "?"
+            _brdf_expected = "a toolkit file"
+
+            def __exit__(self, et, ev, tb):
+                super().__exit__(et, ev, tb)
+                if et is not None and issubclass(et, _CORRUPT) and not issubclass(et, BRDFError):
+                    raise BRDFFormatError(
+                        f"file {self._brdf_label} is corrupt or incomplete ({et.__name__}: "
+                        f"{_why(ev)}); expected {self._brdf_expected}") from ev
+                return False
+
+        _File = File
+    return _File
+
+
+def _why(exc: BaseException) -> str:
+    """libhdf5's reason in one short line (h5py puts it first, details in parentheses)."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return text[:160]
+
+
+def check_format(f, kind: str, label: str) -> int:
+    """Check the root ``format`` and ``schema_version`` of an open file; return the version.
+
+    ``schema_version`` must be an integer scalar from 1 to the newest this toolkit
+    writes (:data:`KINDS`); a newer file is refused with one line.
+    """
+    newest, what = KINDS[kind]
+    fmt = f.attrs.get("format")
+    found = kind_of(fmt)
+    if found != kind:
+        shown = fmt.decode("utf-8", "replace") if isinstance(fmt, bytes) else fmt
+        shown = (repr(shown[:60]) if isinstance(shown, str) else
+                 "missing" if shown is None else f"not a string ({type(shown).__name__})")
+        raise BRDFFormatError(f"file {label} is not a {what}: attribute format is {shown}, "
+                              f"expected {format_name(kind)!r}")
+    version = f.attrs.get("schema_version")
+    arr = np.asarray(version) if version is not None else None
+    if arr is None or arr.shape != () or not np.issubdtype(arr.dtype, np.integer):
+        shown = "missing" if arr is None else f"{arr.dtype} of shape {arr.shape}"
+        raise BRDFFormatError(f"file {label}: schema_version is {shown}; expected an integer "
+                              f"scalar from 1 to {newest}")
+    v = int(arr)
+    if v > newest:
+        raise BRDFFormatError(f"file {label} has schema_version {v}, newer than this toolkit "
+                              f"reads (1 to {newest}): upgrade the toolkit")
+    if v < 1:
+        raise BRDFFormatError(f"file {label} has schema_version {v}; expected 1 to {newest}")
+    return v
+
+
+@contextlib.contextmanager
+def atomic_h5(path: str | os.PathLike, kind: str, *, update: bool = False,
+              version: int | None = None) -> Iterator[Any]:
+    """Write a toolkit file atomically: yield an ``h5py.File`` on a temporary file.
+
+    The root gets ``format`` and ``schema_version`` (default: the newest of
+    :data:`KINDS`).  With ``update=True`` an existing target (checked to be of the same
+    kind) is copied first and changed in the copy, so a reader never sees half an
+    update; take :func:`brdf._atomic.file_lock` around it when processes may race.
+    """
+    import h5py
+
+    path = Path(path)
+    newest = KINDS[kind][0] if version is None else version
+    with atomic_path(path, suffix=".h5.tmp") as tmp:
+        mode = "w"
+        if update and path.exists():
+            open_untrusted(path, kind).close()
+            shutil.copyfile(path, tmp)
+            mode = "r+"
+        try:
+            f = h5py.File(tmp, mode, libver=LIBVER) if mode == "w" else h5py.File(tmp, mode)
+        except OSError as exc:
+            raise BRDFFormatError(f"cannot write {_label(path)}: {_why(exc)}") from None
+        with f:
+            f.attrs["format"] = format_name(kind)
+            f.attrs["schema_version"] = np.int64(newest)
+            yield f
+
+
+def create_dataset(group, name: str, data=None, **kw):
+    """``group.create_dataset`` with the fletcher32 checksum on every array it can carry.
+
+    Scalars and variable-length (string, object) data cannot be chunked or filtered
+    and are written without it.
+    """
+    import h5py
+
+    dtype = kw.get("dtype", getattr(data, "dtype", None) if data is not None else None)
+    shape = kw.get("shape", np.shape(data) if data is not None else None)
+    arr_ok = (dtype is not None and np.dtype(dtype).kind in "biufc"
+              and h5py.check_vlen_dtype(np.dtype(dtype)) is None
+              and shape is not None and len(shape) > 0 and int(np.prod(shape)) > 0)
+    if arr_ok and kw.get("fletcher32") is None:
+        kw["fletcher32"] = True
+    return group.create_dataset(name, data=data, **kw)
+
+
+def read(dataset, label: str, selection: Any = ()):
+    """``dataset[selection]``, with a checksum mismatch or a corrupt chunk as one line."""
+    try:
+        return dataset[selection]
+    except (OSError, ValueError, RuntimeError, KeyError, TypeError) as exc:
+        raise BRDFFormatError(f"file {label}: dataset {dataset.name!r} cannot be read "
+                              f"({_why(exc)}; a corrupt file?)") from None
+
+
+def checked(dataset, label: str):
+    """The same dataset, whose reads turn libhdf5 errors (checksum, corrupt chunk) into one line.
+
+    For lazily read data (a store table's values), where reads happen long after
+    the open.
+    """
+    import h5py
+
+    global _Checked
+    if _Checked is None:
+
+        class _Checked(h5py.Dataset):
+            # keep the h5py module name: the store recognises lazy values by it
+            __module__ = h5py.Dataset.__module__
+            _label = "?"
+
+            def __getitem__(self, args, new_dtype=None):
+                try:
+                    return super().__getitem__(args, new_dtype=new_dtype)
+                except (OSError, RuntimeError) as exc:
+                    raise _corrupt(self, exc) from None
+
+            def read_direct(self, dest, source_sel=None, dest_sel=None):
+                try:
+                    return super().read_direct(dest, source_sel, dest_sel)
+                except (OSError, RuntimeError) as exc:
+                    raise _corrupt(self, exc) from None
+
+        globals()["_Checked"] = _Checked
+    out = _Checked(dataset.id)
+    out._label = label
+    return out
+
+
+_Checked = None
+
+
+def _corrupt(ds, exc: BaseException) -> BRDFFormatError:
+    return BRDFFormatError(f"file {ds._label}: dataset {ds.name!r} cannot be read "
+                           f"({_why(exc)}; a corrupt file?)")
