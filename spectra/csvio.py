@@ -48,6 +48,17 @@ def read_spectrum_table(
     path = Path(path)
     if not path.is_file():
         raise BRDFFileNotFoundError(f"path: spectrum file {str(path)!r} does not exist")
+    try:
+        return _parse(path, column)
+    except UnicodeDecodeError:
+        raise BRDFFormatError(f"path {str(path)!r} is not a UTF-8 text table "
+                              "(expected 'wavelength_nm,value' rows)") from None
+    except OSError as exc:
+        raise BRDFFormatError(f"path {str(path)!r} cannot be read ({exc.strerror})") from None
+
+
+def _parse(path: Path, column: str | int | None) -> tuple[np.ndarray, np.ndarray, str]:
+    # messages name the line, never its text: the file may be anything the user pointed at
     header: list[str] | None = None
     rows: list[list[float]] = []
     with open(path, encoding="utf-8-sig") as fh:
@@ -63,13 +74,18 @@ def read_spectrum_table(
                         header = fields
                     continue
                 raise BRDFFormatError(
-                    f"{path}: line {lineno} is not numeric: {line[:60]!r}"
+                    f"{path}: line {lineno} is not numeric (expected 'wavelength_nm,value' "
+                    "numbers after an optional header line)"
                 )
             if rows and len(fields) != len(rows[0]):
                 raise BRDFFormatError(
                     f"{path}: line {lineno} has {len(fields)} columns, expected {len(rows[0])}"
                 )
-            rows.append([float(f) for f in fields])
+            row = [float(f) for f in fields]
+            if not all(np.isfinite(row)):
+                raise BRDFFormatError(f"{path}: line {lineno} holds NaN or an infinite number; "
+                                      "expected finite numbers")
+            rows.append(row)
     if not rows:
         raise BRDFFormatError(f"{path}: no numeric rows (expected 'wavelength_nm,value' rows)")
     table = np.asarray(rows)

@@ -11,20 +11,43 @@ sampler's ``finally``; a killed process loses at most the last
 the random state of that step, so the resumed chain is the one an uninterrupted
 run would have produced.
 
-Layout: ``/runs/<run>/ensemble_<k>`` is one emcee group (datasets ``chain``,
+Layout: root attrs ``format = "brdf-toolkit/chains"``, ``schema_version = 1``
+(files of earlier versions have none and are read as chain files when the root holds
+only ``runs``); ``/runs/<run>/ensemble_<k>`` is one emcee group (datasets ``chain``,
 ``log_prob``, ``accepted``; attrs ``iteration``, ``random_state_*``); the run
 group's attrs hold ``model`` (JSON), ``options`` (JSON), ``labels`` and, once
 finished, ``summary`` (the posterior's JSON).
+
+Files: the first open of an existing file goes through
+:func:`brdf._hdf5.open_untrusted` (a corrupt or hostile file is one
+``BRDFFormatError``; a file of another kind, e.g. a store table, is refused rather
+than written into); a writing backend holds :func:`brdf._atomic.file_lock` on the
+file until :meth:`BufferedHDFBackend.release` (or its collection), so a second
+process writing the same file waits :data:`WRITER_WAIT` seconds, then gets one line.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import time
 
 import emcee
 import numpy as np
 
-__all__ = ["BufferedHDFBackend", "run_group"]
+from .. import _hdf5
+from .._atomic import file_lock
+from ..errors import BRDFFormatError
+
+__all__ = ["BufferedHDFBackend", "run_group", "WRITER_WAIT"]
+
+WRITER_WAIT = 5.0
+
+
+def _check_kind(f, filename) -> None:
+    """A chain file (current format, or the format-less files of earlier versions)."""
+    if "format" in f.attrs or set(f) - {"runs"}:
+        _hdf5.check_format(f, "chains", repr(str(filename)))
 
 
 def run_group(run: str, k: int) -> str:
@@ -40,6 +63,47 @@ class BufferedHDFBackend(emcee.backends.HDFBackend):
         self.flush_seconds = float(flush_seconds)
         self._buf: list = []
         self._last_flush = time.perf_counter()
+        self._checked = False
+        self._lock = contextlib.ExitStack()
+        if not self.read_only:
+            self._lock.enter_context(file_lock(self.filename, timeout=WRITER_WAIT))
+
+    def release(self) -> None:
+        """Write what is buffered and let other processes write the file."""
+        try:
+            self.flush()
+        finally:
+            self._lock.close()
+
+    def __del__(self):
+        with contextlib.suppress(Exception):
+            self._lock.close()
+
+    def open(self, mode="r"):
+        """emcee's file access, through the toolkit's HDF5 layer (see the module docstring)."""
+        import h5py
+
+        if self.read_only and mode != "r":
+            raise RuntimeError("The backend has been loaded in read-only mode.")
+        if not os.path.exists(self.filename) and mode != "r":
+            with _hdf5.atomic_h5(self.filename, "chains"):
+                pass  # a new, empty chain file of the current format
+            self._checked = True
+        if not self._checked:
+            with _hdf5.open_untrusted(self.filename) as f:
+                _check_kind(f, self.filename)
+            self._checked = True
+        try:
+            f = h5py.File(self.filename, mode)
+        except OSError as exc:
+            raise BRDFFormatError(f"chain file {self.filename!r} cannot be opened "
+                                  f"({_hdf5._why(exc)})") from None
+        if not self.dtype_set and self.name in f:
+            g = f[self.name]
+            if "chain" in g:
+                self.dtype = g["chain"].dtype
+                self.dtype_set = True
+        return f
 
     # emcee calls save_step once a step; buffer it
     def save_step(self, state, accepted):

@@ -217,13 +217,17 @@ def read_merl(path: str | os.PathLike) -> MERLMaterial:
         No such file.
     BRDFFormatError
         Wrong size, or dimensions other than 90 x 90 x 180 (checked before
-        anything is allocated).
+        anything is allocated), or NaN / infinite values.
     """
     p = Path(path)
     if not p.is_file():
         raise BRDFFileNotFoundError(f"path: no such file {str(p)!r}")
     size = p.stat().st_size
-    with open(p, "rb") as fh:
+    try:
+        fh = open(p, "rb")  # noqa: SIM115 - closed by the with below
+    except OSError as exc:
+        raise BRDFFormatError(f"MERL file {p} cannot be read ({exc.strerror})") from None
+    with fh:
         head = fh.read(12)
         if len(head) < 12:
             raise BRDFFormatError(
@@ -243,6 +247,11 @@ def read_merl(path: str | os.PathLike) -> MERLMaterial:
         raw = np.fromfile(fh, dtype="<f8", count=3 * _N)
     if raw.size != 3 * _N:
         raise BRDFFormatError(f"MERL file {p}: truncated ({raw.size} of {3 * _N} values)")
+    bad = int(np.count_nonzero(~np.isfinite(raw)))
+    if bad:
+        raise BRDFFormatError(
+            f"MERL file {p}: {bad} values are NaN or infinite; expected finite numbers "
+            "(negative values mark unmeasured cells)")
     return MERLMaterial(raw.reshape((3,) + MERL_SHAPE).astype(np.float64), p)
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from .._checks import check_in_range
+from .._hdf5 import require_memory
 from ..errors import BRDFValueError
 
 __all__ = ["to_table", "resampling_error", "random_samples", "DEFAULT_THETA_MAX"]
@@ -134,6 +135,7 @@ def to_table(
         check_in_range(theta_max, "theta_max", 0.0, np.pi / 2, lo_open=True)
         if grid not in GRIDS:
             raise BRDFValueError(f"grid must be one of {GRIDS}; got {grid!r}")
+        require_memory(8.0 * n_theta * n_theta * n_phi * 8, "n_theta x n_phi", (n_theta, n_phi))
         axes = _grid_axes(material, grid, int(n_theta), int(n_phi), float(theta_max))
     values = _evaluate_grid(material, list(axes), block, progress, float(theta_max))
     prov = {
@@ -198,6 +200,7 @@ def random_samples(material, n: int = 4000, *, seed: int = 0,
     """
     if not isinstance(n, (int, np.integer)) or n < 1:
         raise BRDFValueError(f"n must be a positive integer; got {n!r}")
+    require_memory(128.0 * n, "n (samples)", n)  # directions, values and sigma per sample
     check_in_range(theta_max, "theta_max", 0.0, np.pi / 2, lo_open=True)
     rng = np.random.default_rng(seed)
     wi, wo = _cap_directions(rng, n, theta_max), _cap_directions(rng, n, theta_max)

@@ -13,7 +13,10 @@ from typing import Any
 import numpy as np
 
 from .._checks import as_float_array, check_in_range, describe
+from .._hdf5 import require_memory
 from ..errors import BRDFValueError
+
+_BYTES_PER_PIXEL = 256  # rays, hit data and a few spectral bands: a lower bound
 
 __all__ = ["OrthographicCamera", "PerspectiveCamera", "unit_vector"]
 
@@ -113,6 +116,7 @@ class PerspectiveCamera:
 
 def _pixel_grid(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
     """Pixel-centre coordinates in [-1, 1] (u right, v up), raster order."""
+    require_memory(_BYTES_PER_PIXEL * float(width) * float(height), "size", f"{width}x{height}")
     u = (np.arange(width) + 0.5) / width * 2.0 - 1.0
     v = 1.0 - (np.arange(height) + 0.5) / height * 2.0
     uu, vv = np.meshgrid(u, v)

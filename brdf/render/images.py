@@ -66,6 +66,10 @@ def _check_image(image, name="image", channels=3) -> np.ndarray:
 
 
 def _write(path, pixels: np.ndarray, channel_names, fmt: str, attributes: dict, suffix: str):
+    if Path(path).suffix.lower() != suffix:
+        kind = "OpenEXR" if suffix == ".exr" else "PNG"
+        raise BRDFValueError(f"path {str(path)!r} must end in {suffix}: this writes {kind} "
+                             "bytes, which a reader would take for the wrong format")
     oiio = _oiio()
     h, w, c = pixels.shape
     spec = oiio.ImageSpec(w, h, c, fmt)
@@ -117,18 +121,45 @@ def write_exr(path, image, metadata: dict | None = None, *, exposure: float = 0.
 
 
 def read_exr(path) -> tuple[np.ndarray, dict]:
-    """Read an EXR written by :func:`write_exr`: (pixels (H, W, C) float32, attributes)."""
+    """Read an EXR written by :func:`write_exr`: (pixels (H, W, C) float32, attributes).
+
+    Raises
+    ------
+    BRDFFileNotFoundError
+        No such file.
+    BRDFFormatError
+        Not a readable image, truncated or corrupt pixel data, an image larger than
+        the memory budget, or NaN / infinite pixels (the toolkit never writes them).
+    """
+    from .._hdf5 import require_memory
+
     oiio = _oiio()
     if not Path(path).is_file():
         raise BRDFFileNotFoundError(f"path: no such image file {str(path)!r}")
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise BRDFFormatError(f"path: cannot read image {str(path)!r}: {oiio.geterror()}")
-    spec = inp.spec()
-    pixels = inp.read_image("float")
-    inp.close()
-    attrs = {a.name: a.value for a in spec.extra_attribs}
-    attrs["channelnames"] = list(spec.channelnames)
+        oiio.geterror()  # clear it: its text may quote the file
+        raise BRDFFormatError(f"path: {str(path)!r} is not a readable image (expected an "
+                              "OpenEXR file written by write_exr)")
+    try:
+        spec = inp.spec()
+        try:
+            require_memory(4.0 * spec.width * spec.height * max(1, spec.nchannels),
+                           "image size", f"{spec.width}x{spec.height}x{spec.nchannels}")
+        except BRDFValueError as exc:
+            raise BRDFFormatError(f"path: {str(path)!r}: {exc}") from None
+        pixels = inp.read_image("float")
+        inp.geterror()
+        attrs = {a.name: a.value for a in spec.extra_attribs}
+        attrs["channelnames"] = list(spec.channelnames)
+    finally:
+        inp.close()
+    if pixels is None or not isinstance(pixels, np.ndarray) or pixels.dtype == object:
+        raise BRDFFormatError(f"path: {str(path)!r} has truncated or corrupt pixel data")
+    bad = int(np.count_nonzero(~np.isfinite(pixels)))
+    if bad:
+        raise BRDFFormatError(f"path: {str(path)!r} holds {bad} NaN or infinite pixel values; "
+                              "expected finite values")
     return np.asarray(pixels), attrs
 
 
