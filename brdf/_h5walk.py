@@ -97,7 +97,18 @@ def _nbytes(shape, itemsize: int) -> int:
     return n
 
 
-def _check_attrs(h5a, oid, where: str, budget: int, size: int) -> None:
+# dimension-scale attributes libhdf5's H5DS reads itself (a wrong type crashes it):
+# name -> (type class, "rank" if its length must equal the dataset's rank)
+def _ds_attrs(h5t) -> dict:
+    return {b"DIMENSION_LABELS": (h5t.STRING, "rank"), b"DIMENSION_LIST": (h5t.VLEN, "rank"),
+            b"REFERENCE_LIST": (h5t.COMPOUND, None), b"CLASS": (h5t.STRING, None),
+            b"NAME": (h5t.STRING, None)}
+
+
+def _check_attrs(h5a, oid, where: str, budget: int, size: int, rank: int | None = None) -> None:
+    from h5py import h5t
+
+    special = _ds_attrs(h5t)
     for i in range(h5a.get_num_attrs(oid)):
         aid = h5a.open(oid, index=i)
         shape = aid.shape or ()
@@ -105,6 +116,16 @@ def _check_attrs(h5a, oid, where: str, budget: int, size: int) -> None:
         if claimed > min(budget, max(size, 1 << 16)):
             raise Refusal(f"attribute {i} of {where} claims {claimed} bytes "
                           f"(the file has {size})")
+        rule = special.get(aid.name)
+        if rule is not None:
+            cls, length = rule
+            ok = aid.get_type().get_class() == cls and (
+                length is None or (rank is not None and shape == (rank,)))
+            if cls == h5t.STRING and length is None:
+                ok = ok and shape == ()
+            if not ok:
+                raise Refusal(f"attribute {aid.name.decode('utf-8', 'replace')!r} of {where} "
+                              "is not a valid dimension-scale attribute")
 
 
 def walk(f, budget: int, size: int) -> dict:
@@ -151,8 +172,9 @@ def walk(f, budget: int, size: int) -> dict:
                           "the toolkit reads only objects inside the file")
         oid = h5o.open(f.id, name)
         try:
-            _check_attrs(h5a, oid, where, budget, size)
-            if h5o.get_info(oid).type != h5o.TYPE_DATASET:
+            is_ds = h5o.get_info(oid).type == h5o.TYPE_DATASET
+            _check_attrs(h5a, oid, where, budget, size, oid.rank if is_ds else None)
+            if not is_ds:
                 continue
             dcpl = oid.get_create_plist()
             layout = dcpl.get_layout()
@@ -191,23 +213,30 @@ def walk(f, budget: int, size: int) -> dict:
     return {"links": len(names), "datasets": n_ds, "claimed": claimed_total}
 
 
+READ_ALL_BELOW = 32 << 20  # the probe also reads every dataset of files claiming less
+
+
 def probe(path: str, budget: int) -> dict:
-    """Both stages plus a read of every attribute (what a reader touches first)."""
+    """Both stages, then a read of every attribute and (small files) of every dataset."""
     import h5py
 
     sb = superblock(path)
     with h5py.File(path, "r", locking=False) as f:
         info = walk(f, budget, sb["size"])
         objs = [f]
-        f.visit(lambda n: objs.append(f[n]) if not isinstance(f.get(n, getlink=True),
-                                                             h5py.SoftLink) else None)
+        f.visit(lambda n: objs.append(f[n]))  # walk() refused every link but hard ones
         for o in objs:
             for k in o.attrs:
                 o.attrs[k]
+            if isinstance(o, h5py.Dataset) and info["claimed"] <= READ_ALL_BELOW:
+                o[()]
     return {**sb, **info}
 
 
-if __name__ == "__main__":  # the probe process: one JSON line, exit 0 (ok) or 3 (refused)
+if __name__ == "__main__":  # the probe process: "ready", then one JSON line; exit 0, 3 or 4
+    import h5py  # noqa: F401 - imported before "ready": the parent's time limit starts after
+
+    print("ready", flush=True)
     try:
         out = probe(sys.argv[1], int(sys.argv[2]))
         print(json.dumps({"ok": True, **out}))

@@ -40,6 +40,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -66,7 +67,7 @@ KINDS = {
 #: format names written by earlier versions, read as the kind they stand for
 LEGACY = {"brdf-toolkit/store": "store", "brdf-measurement": "measurement",
           "brdf-fit": "fit", "brdf-texel-maps": "texel-maps"}
-PROBE_TIMEOUT = 10.0
+PROBE_TIMEOUT = 5.0  # a probe of a sound file takes 0.01-0.3 s here
 #: superblock 2 and checksummed object headers; not 3, whose "open for write" flag a
 #: killed writer would leave set (files updated in place must reopen after kill -9)
 LIBVER = ("v108", "latest")
@@ -150,26 +151,99 @@ def probe(path: str | os.PathLike, budget: int | None = None,
     """Open ``path`` in a child process that lists its metadata; None if that succeeded.
 
     Otherwise a one-line reason: the child refused the file, raised, ran out of
-    time (it is killed) or died by a signal.  Costs one interpreter start plus h5py's
-    import (about 0.3 s here; see ``docs/store_format.md``).
+    time (it is killed) or died by a signal.  ``timeout`` counts from the moment the
+    child has imported h5py (so a loaded machine does not fail good files).  Costs one
+    interpreter start plus h5py's import (see ``docs/store_format.md`` for figures).
     """
     budget = memory_budget() if budget is None else budget
+    if hasattr(os, "fork") and threading.active_count() == 1:
+        return _probe_fork(os.fspath(path), budget, timeout)
+    proc = subprocess.Popen(
+        [sys.executable, "-I", str(_WALKER), os.fspath(path), str(budget)],
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
-        res = subprocess.run(
-            [sys.executable, "-I", str(_WALKER), os.fspath(path), str(budget)],
-            capture_output=True, text=True, timeout=timeout, check=False)
-    except subprocess.TimeoutExpired:
-        return (f"libhdf5 did not finish reading its metadata within {timeout:g} s "
-                "(a corrupt file)")
-    if res.returncode < 0:
-        return f"libhdf5 crashed reading it (signal {-res.returncode}; a corrupt file)"
+        first = _line(proc, 120.0)  # "ready" once h5py is imported
+        last = _line(proc, timeout) if first is not None and "ready" in first else first
+        if last is None:
+            return _timed_out(timeout)
+        rc = proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stdout.close()
+    return _verdict(rc, last)
+
+
+def _timed_out(timeout: float) -> str:
+    return f"libhdf5 did not finish reading its metadata within {timeout:g} s (a corrupt file)"
+
+
+def _verdict(rc: int, last: str) -> str | None:
+    if rc < 0:
+        return f"libhdf5 crashed reading it (signal {-rc}; a corrupt file)"
     try:
-        out = json.loads(res.stdout.strip().splitlines()[-1])
-    except (ValueError, IndexError):
-        return f"the probe process failed (exit {res.returncode})"
+        out = json.loads(last)
+    except ValueError:
+        return f"the probe process failed (exit {rc})"
     if out.get("ok"):
         return None
     return out.get("refusal") or f"libhdf5 cannot read it ({out.get('error')})"
+
+
+def _probe_fork(path: str, budget: int, timeout: float) -> str | None:
+    """The probe in a forked child: h5py is already imported, so it costs milliseconds."""
+    import select
+
+    from . import _h5walk
+
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: probe, write one JSON line, leave without cleanup
+        code = 0
+        try:
+            os.close(r)
+            try:
+                msg = {"ok": True, **_h5walk.probe(path, budget)}
+            except Refusal as exc:
+                msg, code = {"ok": False, "refusal": str(exc)}, 3
+            except BaseException as exc:  # noqa: BLE001 - told to the parent in one line
+                msg, code = {"ok": False, "error": f"{type(exc).__name__}: {_why(exc)}"}, 4
+            os.write(w, (json.dumps(msg) + "\n").encode())
+        finally:
+            os._exit(code)
+    os.close(w)
+    try:
+        ready, _, _ = select.select([r], [], [], timeout)
+        if not ready:
+            os.kill(pid, 9)
+            os.waitpid(pid, 0)
+            return _timed_out(timeout)
+        chunks = []
+        while True:
+            part = os.read(r, 65536)
+            if not part:
+                break
+            chunks.append(part)
+        _, status = os.waitpid(pid, 0)
+    finally:
+        os.close(r)
+    rc = -os.WTERMSIG(status) if os.WIFSIGNALED(status) else os.WEXITSTATUS(status)
+    text = b"".join(chunks).decode("utf-8", "replace").strip().splitlines()
+    return _verdict(rc, text[-1] if text else "")
+
+
+def _line(proc, timeout: float) -> str | None:
+    """The child's next stdout line, '' at its end, None when none came in ``timeout`` s."""
+    import select
+
+    ready, _, _ = select.select([proc.stdout], [], [], timeout)
+    return proc.stdout.readline() if ready else None
+
+
+def _identity(path, budget: int) -> tuple:
+    st = os.stat(path)
+    return (os.path.realpath(path), st.st_ino, st.st_size, st.st_mtime_ns, budget)
 
 
 def _expected(kind: str | None) -> str:
@@ -221,14 +295,12 @@ def open_untrusted(path: str | os.PathLike, kind: str | None = None, *, mode: st
         raise BRDFFormatError(f"path {label} cannot be read ({exc.strerror}); "
                               f"expected {expected}") from None
     pmode = probe_mode or _probe_mode()
-    if pmode == "always" or (pmode == "auto" and sb["version"] < 2):
-        st = os.stat(path)
-        key = (os.path.realpath(path), st.st_ino, st.st_size, st.st_mtime_ns, budget)
-        if key not in _probed:  # a file probed once in this process is not probed again
-            reason = probe(path, budget)
-            if reason is not None:
-                raise BRDFFormatError(f"path {label}: {reason}; expected {expected}")
-            _probed.add(key)
+    key = _identity(path, budget)
+    if pmode == "always" or (pmode == "auto" and key not in _probed):
+        reason = probe(path, budget)
+        if reason is not None:
+            raise BRDFFormatError(f"path {label}: {reason}; expected {expected}")
+        _probed.add(key)
     try:
         f = _file_class()(path, mode)
         f._brdf_label, f._brdf_expected = label, expected
@@ -355,6 +427,8 @@ def atomic_h5(path: str | os.PathLike, kind: str, *, update: bool = False,
             f.attrs["format"] = format_name(kind)
             f.attrs["schema_version"] = np.int64(newest)
             yield f
+    # written by this process: later opens here need no probe (until it changes)
+    _probed.add(_identity(path, memory_budget()))
 
 
 def create_dataset(group, name: str, data=None, **kw):

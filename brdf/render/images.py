@@ -138,7 +138,7 @@ def read_exr(path) -> tuple[np.ndarray, dict]:
         raise BRDFFileNotFoundError(f"path: no such image file {str(path)!r}")
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        oiio.geterror()  # clear it: its text may quote the file
+        _clear_error(oiio)  # its text may quote the file
         raise BRDFFormatError(f"path: {str(path)!r} is not a readable image (expected an "
                               "OpenEXR file written by write_exr)")
     try:
@@ -149,9 +149,13 @@ def read_exr(path) -> tuple[np.ndarray, dict]:
         except BRDFValueError as exc:
             raise BRDFFormatError(f"path: {str(path)!r}: {exc}") from None
         pixels = inp.read_image("float")
-        inp.geterror()
-        attrs = {a.name: a.value for a in spec.extra_attribs}
-        attrs["channelnames"] = list(spec.channelnames)
+        _clear_error(inp)
+        try:
+            attrs = {a.name: a.value for a in spec.extra_attribs}
+            attrs["channelnames"] = list(spec.channelnames)
+        except UnicodeDecodeError:
+            raise BRDFFormatError(f"path: {str(path)!r} has a corrupt header (text that is not "
+                                  "UTF-8)") from None
     finally:
         inp.close()
     if pixels is None or not isinstance(pixels, np.ndarray) or pixels.dtype == object:
@@ -161,6 +165,14 @@ def read_exr(path) -> tuple[np.ndarray, dict]:
         raise BRDFFormatError(f"path: {str(path)!r} holds {bad} NaN or infinite pixel values; "
                               "expected finite values")
     return np.asarray(pixels), attrs
+
+
+def _clear_error(obj) -> None:
+    """Drop OpenImageIO's pending error message (it may not even be valid UTF-8)."""
+    try:
+        obj.geterror()
+    except UnicodeDecodeError:
+        pass
 
 
 def to_display(image, *, exposure: float = 0.0, tonemap: str = "clip") -> np.ndarray:
