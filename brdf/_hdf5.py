@@ -203,6 +203,9 @@ def _probe_fork(path: str, budget: int, timeout: float) -> str | None:
         code = 0
         try:
             os.close(r)
+            import faulthandler
+
+            faulthandler.disable()  # a crash here is the parent's one line, not a dump
             try:
                 msg = {"ok": True, **_h5walk.probe(path, budget)}
             except Refusal as exc:

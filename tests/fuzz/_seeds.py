@@ -16,7 +16,9 @@ from pathlib import Path
 
 SCAN = ("# theta_i 30\n# phi_i 90\n# sample white tile\n# sigma 0.002\n"
         "0 0 0.31\n10 45 0.30\n45.5 270 0.25\n80 359 0.12\n")
-RGL = Path("/work/shared/data/rgl/paper_white_rgb.bsdf")
+_DATA = [Path(__file__).resolve().parents[3] / "shared" / "data", Path("/work/shared/data")]
+RGL = next((d / "rgl" / "paper_white_rgb.bsdf" for d in _DATA
+            if (d / "rgl" / "paper_white_rgb.bsdf").is_file()), _DATA[0] / "rgl" / "missing")
 
 
 def _cli(*argv: str) -> None:
@@ -54,15 +56,11 @@ def make_seeds(out: str | Path) -> dict[str, Path]:
     _cli("sample", "--model", "lambert", str(ds), "--walkers", "8", "--ensembles", "2",
          "--max-steps", "40", "--run", "r", "-o", str(chains), "--seed", "3", "-q")
     seeds["chains"] = chains
-    if RGL.is_file():
+    if RGL.is_file():  # the reference data folder beside the checkout
         rgl = out / "material.bsdf"
         shutil.copyfile(RGL, rgl)
         seeds["rgl"] = rgl
-        store = out / "store.h5"
-        _cli("convert", str(rgl), str(store), "--grid", "isotropic", "--n-theta", "6",
-             "--n-phi", "8", "-q")
-        # one file per channel (store.R.h5, ...) or one file with a channel axis
-        seeds["store"] = store if store.is_file() else out / "store.G.h5"
+    seeds["store"] = _store(out / "store.h5")
     merl = out / "material.binary"
     _merl(merl)
     seeds["merl"] = merl
@@ -73,6 +71,20 @@ def make_seeds(out: str | Path) -> dict[str, Path]:
          "--spectral", str(spectral), "-q")
     seeds["exr"], seeds["spectral_exr"] = exr, spectral
     return seeds
+
+
+def _store(path: Path) -> Path:
+    import numpy as np
+
+    import brdf.store as bs
+
+    axes = [bs.Axis("theta_i", np.linspace(0, 1.5, 5), "rad"),
+            bs.Axis("theta_o", np.linspace(0, 1.5, 6), "rad"),
+            bs.Axis("phi_d", np.linspace(0, 3.0, 7), "rad"),
+            bs.Axis("wavelength", [450.0, 550.0, 650.0], "nm")]
+    values = np.random.default_rng(5).uniform(0.05, 0.5, (5, 6, 7, 3))
+    bs.Table(axes, values, provenance={"source": "fuzz seed", "seed": 5}).save(path)
+    return path
 
 
 def _merl(path: Path) -> None:
