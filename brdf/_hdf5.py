@@ -73,7 +73,8 @@ PROBE_TIMEOUT = 5.0  # a probe of a sound file takes 0.01-0.3 s here
 LIBVER = ("v108", "latest")
 _WALKER = Path(__file__).with_name("_h5walk.py")
 _DEFAULT_BUDGET = 2 << 30
-_probed: set = set()
+_probed: set = set()  # identities of files written or probed by this process
+_refused: dict = {}  # identity -> the reason its probe failed
 
 
 def format_name(kind: str) -> str:
@@ -299,9 +300,12 @@ def open_untrusted(path: str | os.PathLike, kind: str | None = None, *, mode: st
                               f"expected {expected}") from None
     pmode = probe_mode or _probe_mode()
     key = _identity(path, budget)
+    if key in _refused:  # this unchanged file already failed its probe here
+        raise BRDFFormatError(f"path {label}: {_refused[key]}; expected {expected}")
     if pmode == "always" or (pmode == "auto" and key not in _probed):
         reason = probe(path, budget)
         if reason is not None:
+            _refused[key] = reason
             raise BRDFFormatError(f"path {label}: {reason}; expected {expected}")
         _probed.add(key)
     try:

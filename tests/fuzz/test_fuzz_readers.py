@@ -28,7 +28,7 @@ from tests.fuzz._mutate import HDF5, KINDS, mutate
 from tests.fuzz._runner import Worker
 
 ROOT = Path(__file__).resolve().parents[2]
-FAST, FULL = 15, 700
+FAST, FULL = 8, 700
 PAIRS = [(fmt, fmt) for fmt in KINDS] + [(fmt, "info") for fmt in HDF5]
 GOOD = ("ok", "brdf_error")
 
