@@ -48,13 +48,21 @@ if _profile:
     settings.load_profile(_profile)
 
 
+#: markers of the on-request sets and why they are skipped by default
+ON_REQUEST = {"extreme": "extreme exploration: run with -m extreme",
+              "fuzz": "the >= 10 000-case fuzz corpus: run with -m fuzz"}
+
+
 def pytest_collection_modifyitems(config, items):
-    """``@pytest.mark.extreme`` tests (long explorations) run only when ``-m`` names
-    them (``pytest -m extreme``); every other selection, ``-m "not slow"`` included,
-    skips them, so deselecting slow tests never turns the nightly set on."""
-    if "extreme" in (config.getoption("markexpr") or ""):
-        return
-    skip = pytest.mark.skip(reason="extreme exploration: run with -m extreme")
-    for item in items:
-        if "extreme" in item.keywords:
-            item.add_marker(skip)
+    """``@pytest.mark.extreme`` (long explorations) and ``@pytest.mark.fuzz`` (the large
+    fuzz corpus) run only when ``-m`` names them (``pytest -m fuzz``); every other
+    selection, ``-m "not slow"`` included, skips them, so deselecting slow tests never
+    turns the nightly sets on."""
+    expr = config.getoption("markexpr") or ""
+    for marker, reason in ON_REQUEST.items():
+        if marker in expr:
+            continue
+        skip = pytest.mark.skip(reason=reason)
+        for item in items:
+            if marker in item.keywords:
+                item.add_marker(skip)

@@ -123,6 +123,10 @@ def _load_file(path: Path, group: str | None, what: str):
         from .maps import MapsMaterial
 
         return MapsMaterial(load_maps(path))
+    if kind == "chains":
+        raise BRDFValueError(
+            f"{what}: {path.name} is a chain file (posterior samples of `brdf sample`), not a "
+            "material: use the fit it started from (fit.h5), or `brdf info` to read it")
     raise BRDFValueError(
         f"{what}: {path.name} is a {'goniometer scan' if kind == 'scan' else 'measurement dataset'}"
         " (data, not a material): fit a model to it first, e.g. "
