@@ -54,10 +54,9 @@ def r_dataset(p):
 def r_fit(p):
     from brdf.fit import result as r
 
-    if hasattr(r, "load_result"):
-        d = r.load_result(p)
-        return [np.asarray(d["covariance"], float), np.asarray(list(d["params"].values()))]
-    res = r.FitResult.load(p)
+    res = r.load_result(p)
+    if isinstance(res, dict):  # the toolkit before load_result returned the object
+        return [np.asarray(res["covariance"], float), np.asarray(list(res["params"].values()))]
     return [res.covariance, res.theta]
 
 

@@ -86,7 +86,7 @@ def test_two_concurrent_writers_lose_no_fit(tmp_path, result):
         assert p.exitcode == 0
     names = [f"{w}_{r}" for w in ("a", "b") for r in range(10)]
     for name in names:  # all 20 fits are there
-        assert load_result(path, name)["model"] == "lambert"
+        assert load_result(path, name).model_name == "lambert"
     assert sorted(q.name for q in tmp_path.iterdir()) == ["fits.h5"]
 
 
