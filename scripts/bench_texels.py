@@ -57,7 +57,7 @@ def _samples_per_texel(path: Path, n: int) -> float:
 
 def _check(out: Path, truth: dict) -> dict:
     """Max relative error of the maps against the truth, and the median fit time per texel."""
-    from brdf.fit.maps import load_maps
+    from brdf.fit.texels.maps import load_maps
 
     m = load_maps(out)
     err = max(float(np.nanmax(np.abs(m.param(k) - v.T) / v.T)) for k, v in truth.items())

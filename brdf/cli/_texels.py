@@ -78,7 +78,7 @@ def _mcmc_arg(text: str | None):
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import BRDFValueError
-    from ..fit.maps import load_maps
+    from ..fit.texels.maps import load_maps
     from ..fit.texels import fit_texels
 
     models = getattr(args, "model", None) or []

@@ -12,7 +12,7 @@ import pytest
 from brdf.cli import _texels
 from brdf.cli import fit as fit_cli
 from brdf.errors import BRDFValueError
-from brdf.fit.maps import load_maps
+from brdf.fit.texels.maps import load_maps
 
 from .test_texels_helpers import NX, NY, sv_file, truth_maps
 

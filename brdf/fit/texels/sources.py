@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import describe
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFTypeError, BRDFValueError
+from ..._checks import describe
+from ...errors import BRDFFileNotFoundError, BRDFFormatError, BRDFTypeError, BRDFValueError
 
 __all__ = ["TexelSource", "BlockSpec", "open_texels"]
 
@@ -81,7 +81,7 @@ class BlockSpec:
         return d
 
     def _load_table(self) -> list[tuple[int, Any]]:
-        from .. import store
+        from ... import store
 
         meta = self.meta
         xa, ya = meta["x_axis"], meta["y_axis"]
@@ -232,7 +232,7 @@ def _from_file(path: Path) -> TexelSource:
                                path=str(path.resolve()), runs=runs, n_samples=n,
                                description={"kind": "measurement", "path": str(path),
                                             "n_samples": n, "position_units": units})
-    from .. import store
+    from ... import store
 
     try:
         table = store.open(path)

@@ -5,7 +5,7 @@ seconds to minutes); :func:`brdf.fit.texels.fit_texels` with ``mcmc=`` samples a
 few chosen texels after the least squares and stores, per texel and label,
 the posterior mean, sd, 5/50/95 % quantiles, R-hat and ESS, with the
 convergence verdict, the steps run, the acceptance fraction and the held-out
-coverage, in the maps file's ``mcmc`` group (:mod:`brdf.fit.maps`).  Each texel
+coverage, in the maps file's ``mcmc`` group (:mod:`brdf.fit.texels.maps`).  Each texel
 is one dask task; the chains stay in the task's memory.
 """
 
@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import describe
-from ..errors import BRDFValueError
+from ..._checks import describe
+from ...errors import BRDFValueError
 from . import maps as _maps
 
 __all__ = ["choose_texels", "plan_mcmc", "sample_texel"]
@@ -72,11 +72,11 @@ def plan_mcmc(mcmc: Any, src, model, options: dict, fit_options: dict) -> dict:
     :func:`brdf.fit.sample`) plus ``discrepancy`` and ``noise`` when the sampler
     adds them (noise: data without sigma, checked on the first chosen texel).
     """
-    from .data import as_fit_data
-    from .layout import Layout
+    from ..data import as_fit_data
+    from ..layout import Layout
 
     try:
-        from . import sample  # noqa: F401  (the Bayesian module must import)
+        from .. import sample  # noqa: F401  (the Bayesian module must import)
     except (ImportError, AttributeError) as exc:  # pragma: no cover - mcmc.py ships
         raise BRDFValueError(f"mcmc needs brdf.fit.sample, which is not available ({exc})") \
             from exc
@@ -98,7 +98,7 @@ def plan_mcmc(mcmc: Any, src, model, options: dict, fit_options: dict) -> dict:
     first = src.spec(t, t + 1).load()[0][1]
     if as_fit_data(first, nan_policy=opts.get("nan_policy", "raise")).sigma is None:
         labels.append("noise")
-    from .._json import to_jsonable
+    from ..._json import to_jsonable
 
     record = {"texels": texels.tolist(), "options": to_jsonable(opts)}
     return {"texels": texels, "labels": labels, "options": opts, "record": record}
@@ -106,7 +106,7 @@ def plan_mcmc(mcmc: Any, src, model, options: dict, fit_options: dict) -> dict:
 
 def sample_texel(spec, model: dict, labels: list[str], options: dict) -> dict:
     """Sample one texel's posterior (the body of a dask task)."""
-    from . import sample
+    from .. import sample
 
     q = len(labels)
     out = {k: np.full(q if per else (), fill, dtype=dt)

@@ -18,8 +18,8 @@ import time
 import uuid
 from typing import Any
 
-from .._checks import describe
-from ..errors import BRDFError, BRDFTypeError, BRDFValueError
+from ..._checks import describe
+from ...errors import BRDFError, BRDFTypeError, BRDFValueError
 
 __all__ = ["SCHEDULERS", "EXTRA", "MissingDependencyError", "require_dask", "connect",
            "check_scheduler", "run_tasks"]

@@ -42,8 +42,8 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_path
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError, BRDFValueError
+from ..._atomic import atomic_path
+from ...errors import BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError, BRDFValueError
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "STATUS", "NOT_RUN", "NO_DATA", "FAILED", "create",
            "MapsWriter", "TexelMaps", "load_maps", "read_meta"]
@@ -113,7 +113,7 @@ def create(path: str | os.PathLike, *, x: np.ndarray, y: np.ndarray, labels: lis
     """
     import h5py
 
-    from .. import __version__
+    from ... import __version__
 
     path = Path(path)
     nx, ny, p = x.size, y.size, len(labels)
@@ -125,7 +125,7 @@ def create(path: str | os.PathLike, *, x: np.ndarray, y: np.ndarray, labels: lis
             options=json.dumps(options), source=json.dumps(source), block=int(block),
             n_blocks=int(n_blocks), created=_now(), toolkit_version=__version__,
             status_codes=json.dumps({str(k): v for k, v in STATUS.items()}),
-            description="Per-texel fit maps; see brdf/fit/maps.py and docs/texels.md",
+            description="Per-texel fit maps; see brdf/fit/texels/maps.py and docs/texels.md",
         )
         f.create_dataset("x", data=np.asarray(x, float)).attrs["units"] = units
         f.create_dataset("y", data=np.asarray(y, float)).attrs["units"] = units
@@ -344,7 +344,7 @@ class TexelMaps:
         if st < -1:
             raise BRDFValueError(f"texel ({ix}, {iy}) has no fit: status {st} "
                                  f"({STATUS.get(st, '?')})")
-        from .least_squares import resolve_model
+        from ..least_squares import resolve_model
 
         return resolve_model(self.model).with_values(**self.values_at(ix, iy))
 

@@ -2,13 +2,13 @@
 
 A texel is one unique sample position (x, y).  The flat texel range
 ``ix * ny + iy`` is cut into blocks of ``block`` texels; each block is one dask
-task that reads its samples lazily (:mod:`brdf.fit.texel_sources`) and runs
+task that reads its samples lazily (:mod:`brdf.fit.texels.sources`) and runs
 :func:`brdf.fit.fit` on every texel.  The client process is the only writer of
-the maps file (:mod:`brdf.fit.maps`): it writes each block as soon as its task
+the maps file (:mod:`brdf.fit.texels.maps`): it writes each block as soon as its task
 finishes and marks it done *after* the data, so a crash or kill loses at most
 the blocks in flight and a rerun skips the done blocks.
 
-Schedulers (:mod:`brdf.fit.texel_dask`)
+Schedulers (:mod:`brdf.fit.texels.dask`)
 ---------------------------------------
 - ``"processes"``, ``"threads"`` or ``"synchronous"``: dask's local schedulers on
   a pool kept for the whole run (default: a process pool when there are 64 texels
@@ -18,7 +18,7 @@ Schedulers (:mod:`brdf.fit.texel_dask`)
   that cluster; :func:`distributed.as_completed` hands results back as they
   finish, with a bounded number of blocks in flight.
 
-MCMC (:func:`brdf.fit.sample`) for a chosen subset of texels: :mod:`brdf.fit.texel_mcmc`.
+MCMC (:func:`brdf.fit.sample`) for a chosen subset of texels: :mod:`brdf.fit.texels.mcmc`.
 """
 
 from __future__ import annotations
@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import describe
-from ..errors import BRDFValueError
+from ..._checks import describe
+from ...errors import BRDFValueError
 from . import maps as _maps
-from .texel_dask import (
+from .dask import (
     SCHEDULERS,
     MissingDependencyError,
     check_scheduler,
@@ -44,7 +44,7 @@ from .texel_dask import (
     require_dask,
     run_tasks,
 )
-from .texel_sources import BlockSpec, open_texels
+from .sources import BlockSpec, open_texels
 
 __all__ = ["fit_texels", "fit_block", "TexelRun", "MissingDependencyError", "SCHEDULERS",
            "require_dask", "connect"]
@@ -88,7 +88,7 @@ def fit_block(spec: BlockSpec, model: dict, labels: list[str], options: dict) ->
         ``converged``, ``rank``, ``nfev``, ``fit_seconds`` (T,) and ``errors``
         (``[[ix, iy, message]]`` of texels whose fit raised).
     """
-    from .least_squares import fit
+    from ..least_squares import fit
 
     n, p = spec.hi - spec.lo, len(labels)
     out = {k: np.full((n, p) if per else n, fill, dtype=dt)
@@ -129,7 +129,7 @@ def _check_block(block: Any) -> int:
 
 
 def _labels_and_names(model, wavelengths, options: dict) -> tuple[list[str], list[str]]:
-    from .layout import Layout
+    from ..layout import Layout
 
     lay = Layout(model, None if wavelengths is None else np.asarray(wavelengths, float),
                  fixed=options.get("fixed"), spectral=options.get("spectral", "per_band"),
@@ -166,7 +166,7 @@ def _open_or_create(output: Path, src, model: dict, labels, names, loss, options
 
 
 def _jsonable_options(options: dict) -> dict:
-    from .._json import to_jsonable
+    from ..._json import to_jsonable
 
     return json.loads(json.dumps(to_jsonable(dict(sorted(options.items())))))
 
@@ -198,9 +198,9 @@ def fit_texels(
         As for :func:`brdf.fit.fit` (``"blinn_phong"``, ``"lambert+ggx"``, a dict).
     data : path, Dataset, dict or Table
         A measurement dataset with positions (texel = unique (x, y)) or a store
-        table with ``x``, ``y`` axes (:func:`brdf.fit.texel_sources.open_texels`).
+        table with ``x``, ``y`` axes (:func:`brdf.fit.texels.sources.open_texels`).
     output : path
-        The maps file (:mod:`brdf.fit.maps`); created atomically, then filled block
+        The maps file (:mod:`brdf.fit.texels.maps`); created atomically, then filled block
         by block.
     loss : str, optional
         As for :func:`brdf.fit.fit`.
@@ -223,13 +223,13 @@ def fit_texels(
     timeout : float
         Seconds to wait for a scheduler address to answer.
     fsync : bool
-        fsync the maps file after each block (see :class:`brdf.fit.maps.MapsWriter`).
+        fsync the maps file after each block (see :class:`brdf.fit.texels.maps.MapsWriter`).
     on_block : callable, optional
         ``on_block(block_index, n_done)`` after each block is written and marked done.
     mcmc : int or list of (ix, iy), optional
         Also sample the posterior (:func:`brdf.fit.sample`) of these texels (an int:
         that many texels spread evenly over those with data), after the least
-        squares; results in the maps file's ``mcmc`` group (:mod:`brdf.fit.texel_mcmc`).
+        squares; results in the maps file's ``mcmc`` group (:mod:`brdf.fit.texels.mcmc`).
     mcmc_options : dict, optional
         Passed to :func:`brdf.fit.sample` (``max_steps``, ``n_walkers``, ``spectral``...).
     **fit_options
@@ -240,7 +240,7 @@ def fit_texels(
     -------
     TexelRun
         Counts, wall time and texels/s of this call; read the maps with
-        :func:`brdf.fit.maps.load_maps`.
+        :func:`brdf.fit.texels.maps.load_maps`.
 
     Raises
     ------
@@ -256,7 +256,7 @@ def fit_texels(
     --------
     >>> import numpy as np, tempfile, pathlib
     >>> from brdf.fit.texels import fit_texels
-    >>> from brdf.fit.maps import load_maps
+    >>> from brdf.fit.texels.maps import load_maps
     >>> rng = np.random.default_rng(0)
     >>> wo = rng.normal(size=(40, 3)); wo[:, 2] = np.abs(wo[:, 2]) + 0.1
     >>> wo /= np.linalg.norm(wo, axis=1, keepdims=True)
@@ -273,7 +273,7 @@ def fit_texels(
     block = _check_block(block)
     check_scheduler(scheduler)
     require_dask()
-    from .least_squares import resolve_model
+    from ..least_squares import resolve_model
 
     mdl = resolve_model(model)
     src = open_texels(data)
@@ -284,7 +284,7 @@ def fit_texels(
     model_dict = json.loads(json.dumps(_jsonable_options(mdl.to_dict())))  # as stored
     mc = None
     if mcmc is not None:
-        from .texel_mcmc import plan_mcmc
+        from .mcmc import plan_mcmc
 
         mc = plan_mcmc(mcmc, src, mdl, mcmc_options or {}, fit_options)
     client = None if scheduler is None or scheduler in SCHEDULERS else connect(scheduler,
@@ -350,7 +350,7 @@ def _fit_all(output, src, model_dict, labels, names, loss, options, block, resum
             run_tasks(client, name, workers, fit_block, specs(), (model_dict, labels, options),
                  finished, "fit-block")
         if mc is not None:
-            from .texel_mcmc import sample_texel
+            from .mcmc import sample_texel
 
             m_done = writer.mcmc_done()
             m_todo = [i for i in range(m_done.size) if not m_done[i]]
