@@ -78,8 +78,8 @@ def _mcmc_arg(text: str | None):
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import BRDFValueError
-    from ..fit.texels.maps import load_maps
     from ..fit.texels import fit_texels
+    from ..fit.texels.maps import load_maps
 
     models = getattr(args, "model", None) or []
     if isinstance(models, str):

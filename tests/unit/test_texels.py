@@ -20,9 +20,9 @@ from brdf.errors import (
     BRDFTypeError,
     BRDFValueError,
 )
+from brdf.fit.texels import MissingDependencyError, fit_texels
 from brdf.fit.texels import maps as maps_mod
 from brdf.fit.texels.maps import NO_DATA, load_maps
-from brdf.fit.texels import MissingDependencyError, fit_texels
 
 from .test_texels_helpers import NX, NY, XS, YS, sv_dataset, sv_file, sv_table, truth_maps
 
@@ -281,7 +281,9 @@ def test_lazy_table_object_and_nan_positions(tmp_path):
         fit_texels("blinn_phong", d, tmp_path / "n.h5", **RUN)
 
 
-@pytest.mark.parametrize("module", ["brdf.fit.texels.fit", "brdf.fit.texels.maps", "brdf.fit.texels.mcmc"])
+@pytest.mark.parametrize(
+    "module", ["brdf.fit.texels.fit", "brdf.fit.texels.maps", "brdf.fit.texels.mcmc"]
+)
 def test_docstring_examples(module):
     import doctest
     import importlib

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from brdf.fit.texels import fit_texels
 from brdf.fit.texels import maps as maps_mod
 from brdf.fit.texels.maps import load_maps
-from brdf.fit.texels import fit_texels
 
 from .test_texels_helpers import NX, NY, sv_dataset, sv_file, truth_maps
 

@@ -15,9 +15,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from brdf.fit.texels import fit_texels
 from brdf.fit.texels import maps as maps_mod
 from brdf.fit.texels.maps import NOT_RUN, load_maps
-from brdf.fit.texels import fit_texels
 
 from .test_texels_helpers import NX, NY, sv_file
 
