@@ -131,12 +131,7 @@ def solve_linear(obj: Objective, base: dict, lin: list[Entry], probes: dict) -> 
             out[k] = np.full_like(np.asarray(base[k], float), v) if np.ndim(base[k]) else float(v)
         return out
 
-    f0 = obj.model_values_at(with_(zero))
-    basis = []
-    for e in lin:
-        a, b = probes[e.name][0], probes[e.name][1]
-        fb = obj.model_values_at(with_({**zero, e.name: b}))
-        basis.append((fb - f0) / (b - a))
+    f0, basis = _basis(obj, with_(zero), with_, zero, lin, probes)
     a0 = np.array([zero[e.name] for e in lin])
     offset = f0 - sum(a0[j] * basis[j] for j in range(len(lin)))  # f at amplitudes 0
     w = _linear_weights(obj) * d.mask
@@ -152,7 +147,7 @@ def solve_linear(obj: Objective, base: dict, lin: list[Entry], probes: dict) -> 
         systems = [(A[:, b, :], rhs[:, b]) for b in range(y.shape[1])]
     else:
         systems = [(A.reshape(-1, A.shape[-1]), rhs.reshape(-1))]
-    sol = np.array([_solve_bounded(a, r, lo, hi) for a, r in systems])  # (L or 1, K)
+    sol = _solve_many(systems, lo, hi)  # (L or 1, K)
     for j, e in enumerate(lin):
         v = sol[:, j]
         if e.name in layout.band_names:
@@ -160,6 +155,84 @@ def solve_linear(obj: Objective, base: dict, lin: list[Entry], probes: dict) -> 
         else:
             out[e.name] = float(np.mean(v))
     return out
+
+
+def _basis(obj: Objective, at_zero: dict, with_, zero: dict, lin: list[Entry], probes: dict):
+    """f at the probe amplitudes and df/d(amplitude) of each linear entry.
+
+    With analytic derivatives this is one evaluation (the model is affine in the
+    amplitudes, so the derivative is the basis function exactly); else one more
+    evaluation per amplitude (a difference quotient, exact for an affine model).
+    """
+    if obj.use_analytic:
+        got = obj.values_and_derivatives_at(at_zero)
+        if got is not None:
+            f0, deriv = got
+            return f0, [deriv[e.name] for e in lin]
+    f0 = obj.model_values_at(at_zero)
+    basis = []
+    for e in lin:
+        a, b = probes[e.name][0], probes[e.name][1]
+        fb = obj.model_values_at(with_({**zero, e.name: b}))
+        basis.append((fb - f0) / (b - a))
+    return f0, basis
+
+
+def _solve_many(systems: list, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """:func:`_solve_bounded` of every (a, b) system, batched over the systems.
+
+    For up to 3 amplitudes the bounded problem is solved exactly by enumerating
+    the faces of the box (each amplitude free, at its lower or at its upper bound):
+    the optimum of a convex quadratic over a box is the unconstrained optimum of
+    the face it lies on, so the best feasible face solution is the bounded optimum
+    (what BVLS finds, without one scipy call per band).  Systems that are rank
+    deficient, or have more amplitudes, go to :func:`_solve_bounded`.
+    """
+    k = lo.size
+    if len(systems) < 2 or k > 3:
+        return np.array([_solve_bounded(a, r, lo, hi) for a, r in systems])
+    a = np.stack([s[0] for s in systems])
+    b = np.stack([s[1] for s in systems])
+    q, r = np.linalg.qr(a)  # the unconstrained optimum with QR accuracy
+    diag = np.abs(np.diagonal(r, axis1=1, axis2=2))
+    good = np.all(diag > 1e-10 * np.max(diag, axis=1, keepdims=True), axis=1) & (diag[:, 0] > 0)
+    x = np.zeros((len(systems), k))
+    qtb = np.einsum("lnk,ln->lk", q, b)
+    if np.any(good):
+        x[good] = np.linalg.solve(r[good], qtb[good][..., None])[..., 0]
+    inside = good & np.all((x >= lo) & (x <= hi), axis=1)
+    todo = np.flatnonzero(good & ~inside)
+    if todo.size:
+        rr = r[todo]
+        gram = np.einsum("lik,lij->lkj", rr, rr)  # a^T a = R^T R
+        h = np.einsum("lik,li->lk", rr, qtb[todo])  # a^T b = R^T Q^T b
+        best = np.full(todo.size, np.inf)
+        best_x = np.zeros((todo.size, k))
+        for pattern in np.ndindex(*(3,) * k):  # 0 free, 1 at lo, 2 at hi
+            pat = np.array(pattern)
+            if pat.size == 0 or np.all(pat == 0):
+                continue
+            fixed_val = np.where(pat == 1, lo, hi)
+            fixed = pat > 0
+            if not np.all(np.isfinite(fixed_val[fixed])):
+                continue
+            xc = np.broadcast_to(np.where(fixed, fixed_val, 0.0), (todo.size, k)).copy()
+            free = ~fixed
+            if free.any():
+                g_ff = gram[:, free][:, :, free]
+                rhs = h[:, free] - np.einsum("lij,j->li", gram[:, free][:, :, fixed],
+                                             fixed_val[fixed])
+                xc[:, free] = np.linalg.solve(g_ff, rhs[..., None])[..., 0]
+            ok = np.all((xc >= lo) & (xc <= hi), axis=1)
+            cost = np.einsum("li,lij,lj->l", xc, gram, xc) - 2.0 * np.einsum("li,li->l", xc, h)
+            take = ok & (cost < best)
+            best[take] = cost[take]
+            best_x[take] = xc[take]
+        x[todo] = best_x
+        good[todo[~np.isfinite(best)]] = False
+    for i in np.flatnonzero(~good):
+        x[i] = _solve_bounded(a[i], b[i], lo, hi)
+    return x
 
 
 def _solve_bounded(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

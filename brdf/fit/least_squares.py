@@ -2,8 +2,9 @@
 
 The optimiser is :func:`scipy.optimize.least_squares` (``method="trf"``) on the
 free variables of :mod:`brdf.fit.transforms` (bounds by a change of variables,
-never by clipping), with the grouped finite-difference Jacobian of
-:mod:`brdf.fit.objective` and the starting points of :mod:`brdf.fit.initial`.
+never by clipping), with the Jacobian of :mod:`brdf.fit.objective` (analytic for
+the built-in lobes, grouped finite differences for other models) and the starting
+points of :mod:`brdf.fit.initial`.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from .uncertainty import correlation, covariance, information_criteria
 __all__ = ["fit", "resolve_model", "time_eval"]
 
 INIT_METHODS = ("auto", "model")
+JAC_METHODS = ("auto", "analytic", "2-point", "3-point")
 SPARSE_ABOVE = 4_000_000  # Jacobian entries (32 MB dense) beyond which it is sparse
 SPARSE_BANDS = 6  # per-band fits with at least this many bands use the sparse Jacobian
 
@@ -135,7 +137,7 @@ def fit(
     n_starts: int = 3,
     nan_policy: str = "raise",
     absolute_sigma: bool | None = None,
-    jac: str = "2-point",
+    jac: str = "auto",
     ftol: float = 1e-10,
     xtol: float = 1e-10,
     gtol: float = 1e-10,
@@ -176,9 +178,12 @@ def fit(
     absolute_sigma : bool, optional
         Standard errors from the data's sigma as absolute (default for ``wls``) or
         rescaled by the residual variance (default for the other losses).
-    jac : {"2-point", "3-point"}
-        Finite differences used during the iterations (the final covariance always
-        uses central differences).
+    jac : {"auto", "analytic", "2-point", "3-point"}
+        Jacobian of the iterations and of the final covariance.  ``"auto"``: analytic
+        (:mod:`brdf.models.derivatives`) when every lobe of the model has derivatives,
+        else forward differences; ``"analytic"`` requires them; ``"2-point"`` /
+        ``"3-point"``: finite differences (the final covariance then uses central
+        differences).
     ftol, xtol, gtol : float
         Termination tolerances of :func:`scipy.optimize.least_squares`.
     max_nfev : int, optional
@@ -223,8 +228,8 @@ def fit(
     """
     if init not in INIT_METHODS:
         raise BRDFValueError(f"init must be one of {INIT_METHODS}; got {init!r}")
-    if jac not in ("2-point", "3-point"):
-        raise BRDFValueError(f"jac must be '2-point' or '3-point'; got {jac!r}")
+    if jac not in JAC_METHODS:
+        raise BRDFValueError(f"jac must be one of {JAC_METHODS}; got {jac!r}")
     if not isinstance(n_starts, int | np.integer) or n_starts < 1:
         raise BRDFValueError(f"n_starts must be an integer >= 1; got {n_starts!r}")
     fd = as_fit_data(data, nan_policy=nan_policy)
@@ -252,6 +257,11 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
         sparse = bool(layout.band_names) and (
             n_bands >= SPARSE_BANDS or fd.n_values * layout.n_free > SPARSE_ABOVE)
     obj.use_sparse = bool(sparse)
+    if jac == "analytic" and not obj.analytic_available:
+        raise BRDFValueError(
+            f"jac='analytic' needs analytic derivatives in every lobe; {describe(model)} has "
+            "none (use jac='auto' or '2-point')")
+    obj.use_analytic = obj.analytic_available and jac in ("auto", "analytic")
     problem = _Problem(obj, central=(jac == "3-point"))
     if absolute_sigma is None:
         absolute_sigma = loss == "wls"
@@ -338,7 +348,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
         options={"spectral": spectral if isinstance(spectral, str) else list(spectral),
                  "fixed": sorted(layout.fixed), "nan_policy": nan_policy, "jac": jac,
                  "ftol": ftol, "xtol": xtol, "gtol": gtol, "n_starts": n_starts,
-                 "max_nfev": budget, "seed": seed, "sparse_jacobian": obj.use_sparse},
+                 "max_nfev": budget, "seed": seed, "sparse_jacobian": obj.use_sparse,
+                 "analytic_jacobian": obj.use_analytic},
     )
 
 

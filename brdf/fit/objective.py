@@ -1,6 +1,10 @@
-"""The fit objective: model values, loss residuals and a grouped finite-difference Jacobian.
+"""The fit objective: model values, loss residuals and their Jacobian.
 
-The Jacobian is taken in the free (unconstrained) variables ``u``.  A column
+The Jacobian is taken in the free (unconstrained) variables ``u``.  When every lobe
+of the model has analytic derivatives (:mod:`brdf.models.derivatives`) it is
+``dr/df * df/dtheta * dtheta/du`` from one evaluation of the value and its
+derivatives (:meth:`Objective.analytic_jacobian`); otherwise it is taken by
+grouped finite differences.  A column
 group is one shared parameter, or *all bands* of one per-band parameter at once:
 the models evaluate each wavelength independently, so perturbing every band of
 ``albedo`` in one evaluation gives every per-band column (each band's residuals
@@ -16,9 +20,10 @@ import numpy as np
 
 from .._checks import describe
 from ..errors import BRDFValueError
+from ..models.derivatives import supports, value_and_derivatives
 from .data import FitData
-from .layout import Layout
-from .losses import residual_function
+from .layout import Layout, with_values
+from .losses import _relative_floor, residual_function
 
 __all__ = ["Objective"]
 
@@ -53,6 +58,12 @@ class Objective:
         #: return the Jacobian as a scipy.sparse matrix (set by the fitter for large
         #: per-band problems; scipy's trf then uses its LSMR trust-region solver)
         self.use_sparse = False
+        #: analytic Jacobian (every lobe has derivatives and the loss is differentiable);
+        #: the fitter may turn it off (``jac="2-point"``)
+        self.analytic_available = supports(layout.model)
+        self.use_analytic = self.analytic_available
+        self._drdf = residual_derivative(loss, data)
+        self._rows = np.arange(self._band_of_residual.size)
         for e in layout.entries:
             cols = np.arange(e.start, e.start + e.size)
             if e.name in layout.band_names:
@@ -63,8 +74,6 @@ class Objective:
     # ------------------------------------------------------------ values
     def model_values_at(self, values: dict) -> np.ndarray:
         """f_r of the model with ``values`` at the data's samples, shaped like ``data.values``."""
-        from .layout import with_values
-
         model = with_values(self.layout.model, values)
         return self.eval_model(model, values)
 
@@ -89,6 +98,21 @@ class Objective:
             )
         return f
 
+    def values_and_derivatives_at(self, values: dict):
+        """``(f, {name: df/dname})`` of the model with ``values`` (natural parameters),
+        or ``None`` without analytic derivatives (:mod:`brdf.models.derivatives`)."""
+        d = self.data
+        model = with_values(self.layout.model, values)
+        t0 = time.perf_counter()
+        got = value_and_derivatives(model, d.wi, d.wo, d.wavelengths)
+        self.eval_seconds += time.perf_counter() - t0
+        if got is None or got[0].shape != d.values.shape:
+            return None
+        self.n_evals += 1
+        if not np.all(np.isfinite(got[0][d.mask])):
+            raise BRDFValueError(f"model returned NaN/Inf at parameters {describe(values, 200)}")
+        return got
+
     def model_values(self, u: np.ndarray) -> np.ndarray:
         """f_r at the free vector ``u``."""
         return self.model_values_at(self.layout.values(u))
@@ -103,7 +127,8 @@ class Objective:
 
     # ---------------------------------------------------------- jacobian
     def jacobian(self, u: np.ndarray, r0: np.ndarray | None = None, *, central: bool = False):
-        """d r / d u by grouped finite differences, shape (M, P).
+        """d r / d u, shape (M, P): analytic when :attr:`use_analytic`, else by grouped
+        finite differences.
 
         Parameters
         ----------
@@ -116,6 +141,10 @@ class Objective:
             (step ``sqrt(eps)``).
         """
         u = np.asarray(u, dtype=float)
+        if self.use_analytic:
+            jac = self.analytic_jacobian(u)
+            if jac is not None:
+                return jac
         if r0 is None and not central:
             r0 = self.residuals(u)
         step = (_EPS ** (1 / 3) if central else np.sqrt(_EPS)) * np.maximum(1.0, np.abs(u))
@@ -156,3 +185,72 @@ class Objective:
             rows, cols, data = (np.concatenate(x) for x in zip(*parts, strict=True))
             return csr_matrix((data, (rows, cols)), shape=(m, u.size))
         return jac
+
+    def analytic_jacobian(self, u: np.ndarray):
+        """d r / d u from the model's analytic derivatives, shape (M, P); ``None`` when
+        the model has none or a derivative is not finite (the caller then differences).
+        """
+        layout, d = self.layout, self.data
+        got = self.values_and_derivatives_at(layout.values(u))
+        if got is None:
+            return None
+        f, deriv = got
+        g = self._drdf(f)
+        m = d.mask
+        dth = layout.derivative(u)
+        rows, bands = self._rows, self._band_of_residual
+        n_rows = rows.size
+        cols_all, data_all = [], []
+        for e in layout.entries:
+            col = (g * deriv[e.name])[m]
+            if e.name in layout.band_names:
+                cols = e.start + bands
+                cols_all.append(cols)
+                data_all.append(col * dth[cols])
+            else:
+                cols_all.append(np.full(n_rows, e.start))
+                data_all.append(col * dth[e.start])
+        data = np.concatenate(data_all)
+        if not np.all(np.isfinite(data)):
+            return None
+        cols = np.concatenate(cols_all)
+        all_rows = np.tile(rows, len(cols_all))
+        if self.use_sparse:
+            from scipy.sparse import csr_matrix
+
+            return csr_matrix((data, (all_rows, cols)), shape=(n_rows, u.size))
+        jac = np.zeros((n_rows, u.size))
+        jac[all_rows, cols] = data
+        return jac
+
+
+def residual_derivative(loss: str, data: FitData):
+    """``f -> dr/df`` (elementwise, shaped like ``data.values``) of a loss of
+    :func:`brdf.fit.losses.residual_function`."""
+    c = data.cos_i
+    if loss == "wls":
+        w = 1.0 / data.sigma
+        return lambda f: w
+    if loss == "l2":
+        return lambda f: np.ones_like(f)
+    if loss == "cosine":
+        return lambda f: c
+    if loss == "relative":
+        w = 1.0 / np.maximum(np.abs(data.values), _relative_floor(data))
+        return lambda f: w
+    if loss == "log":
+        def dlog(f):
+            x = f * c
+            live = x > -1.0 + 1e-12  # the clamp of _log1p_safe
+            return np.where(live, c / np.where(live, 1.0 + x, 1.0), 0.0)
+
+        return dlog
+    if loss == "cbrt":
+        floor = _relative_floor(data)  # d cbrt(x)/dx is infinite at 0: bounded at 1e-9 max|y|
+
+        def dcbrt(f):
+            x = np.maximum(np.abs(f * c), floor)
+            return c / (3.0 * np.cbrt(x) ** 2)
+
+        return dcbrt
+    raise BRDFValueError(f"loss must be a known loss; got {loss!r}")

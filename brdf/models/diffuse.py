@@ -29,6 +29,11 @@ class Lambert(Model):
             return np.broadcast_to(np.asarray(a) / np.pi, (wi.shape[0], np.size(a)))
         return np.broadcast_to(np.asarray(a) / np.pi, (wi.shape[0],))
 
+    def _derivatives(self, wi, wo, p, mode):
+        """(f, {"albedo": df/dalbedo}) (see :mod:`brdf.models.derivatives`)."""
+        f = self._evaluate(wi, wo, p, mode)
+        return f, {"albedo": np.full(f.shape, 1.0 / np.pi)}
+
 
 @register
 class OrenNayar(Model):
@@ -76,3 +81,32 @@ class OrenNayar(Model):
         a = 1.0 - 0.5 * s2 / (s2 + 0.33)
         b = 0.45 * s2 / (s2 + 0.09)
         return p["albedo"] / np.pi * (a + b * np.maximum(cross, 0.0) / zmax)
+
+    def _derivatives(self, wi, wo, p, mode):
+        """(f, {"albedo", "sigma"}) in closed form (see :mod:`brdf.models.derivatives`)."""
+        xi, yi, zi = columns(wi, mode)
+        xo, yo, zo = columns(wo, mode)
+        sigma = float(p["sigma"])
+        albedo = p["albedo"]
+        cross = xi * xo + yi * yo
+        zmax = np.maximum(np.maximum(zi, zo), np.finfo(wi.dtype).tiny)
+        if self._options["variant"] == "fujii":
+            c1 = 0.5 * np.pi - 2.0 / 3.0
+            a = 1.0 / (np.pi + c1 * sigma)
+            da = -c1 * a * a
+            term = np.where(cross > 0, cross / zmax, cross)
+            shape = albedo * (a + sigma * a * term)
+            dshape = albedo * (da + (a + sigma * da) * term)
+            base = a + sigma * a * term
+        else:
+            s2 = sigma * sigma
+            a = 1.0 - 0.5 * s2 / (s2 + 0.33)
+            b = 0.45 * s2 / (s2 + 0.09)
+            da = -0.33 * sigma / (s2 + 0.33) ** 2
+            db = 0.081 * sigma / (s2 + 0.09) ** 2
+            x = np.maximum(cross, 0.0) / zmax
+            base = (a + b * x) / np.pi
+            shape = albedo * base
+            dshape = albedo * (da + db * x) / np.pi
+        f = self._evaluate(wi, wo, p, mode)
+        return f, {"albedo": np.broadcast_to(base, np.shape(shape)), "sigma": dshape}

@@ -244,3 +244,159 @@ def spectral(n_values: int):
 def paired(n_values: int):
     """The pointwise kernel to use for ``n_values`` outputs."""
     return mf_paired if n_values >= PARALLEL_MIN else mf_paired_serial
+
+
+# ----------------------------------------------------------------- derivatives
+# Analytic first derivatives of the microfacet value, float64, for least squares
+# (brdf.models.derivatives).  The value itself comes from _geometry / _fresnel above,
+# so a fit's residuals are the model's bit for bit; the derivatives add the partials
+# of D (in alpha_x, alpha_y), of the Smith denominator and of the Fresnel factor (in
+# the kernels' p1, p2).
+#
+# GGX:      dD/dax = D (4 Hx^2 / (ax^3 q) - 1/ax),     q = Hx²/ax² + Hy²/ay² + Hz²
+# Beckmann: dD/dax = D (2 Hx^2 / (ax^3 Hz^2) - 1/ax)
+# Smith:    d sqrt(cos² + s²)/dax = ax wx² / sqrt(cos² + s²) (GGX),
+#           dM/dax = exp(-a²)/(2 sqrt(pi)) ax wx² / s    (Beckmann: dM/ds = exp(-a²)/(2√π))
+
+
+@njit(inline="always", **_OPTS)
+def _geometry_grad(wix, wiy, wiz, wox, woy, woz, ax, ay, dist, corr, K):
+    """(g, c, dg/dax, dg/day) of one direction pair above the horizon (g as _geometry)."""
+    ax2 = ax * ax
+    ay2 = ay * ay
+    g, c = _geometry(wix, wiy, wiz, wox, woy, woz, ax2, ay2, K[2] / ax2, K[2] / ay2,
+                     K[5] / (ax * ay), dist, corr, K)
+    hx = wix + wox
+    hy = wiy + woy
+    hz = wiz + woz
+    hx2 = hx * hx
+    hy2 = hy * hy
+    if dist == 0:
+        q = max(hx2 / ax2 + hy2 / ay2 + hz * hz, K[7])
+        dlx = K[4] * hx2 / (ax2 * ax * q) - K[2] / ax  # d ln D / d ax
+        dly = K[4] * hy2 / (ay2 * ay * q) - K[2] / ay
+        ri = math.sqrt(wiz * wiz + ax2 * wix * wix + ay2 * wiy * wiy)
+        ro = math.sqrt(woz * woz + ax2 * wox * wox + ay2 * woy * woy)
+        dix = ax * wix * wix / ri
+        diy = ay * wiy * wiy / ri
+        dox = ax * wox * wox / ro
+        doy = ay * woy * woy / ro
+        if corr:
+            den = K[3] * (woz * ri + wiz * ro)
+            ddx = K[3] * (woz * dix + wiz * dox)
+            ddy = K[3] * (woz * diy + wiz * doy)
+        else:
+            den = (wiz + ri) * (woz + ro)
+            ddx = dix * (woz + ro) + (wiz + ri) * dox
+            ddy = diy * (woz + ro) + (wiz + ri) * doy
+    else:
+        hz2 = max(hz * hz, K[7])
+        dlx = K[3] * hx2 / (ax2 * ax * hz2) - K[2] / ax
+        dly = K[3] * hy2 / (ay2 * ay * hz2) - K[2] / ay
+        si2 = ax2 * wix * wix + ay2 * wiy * wiy
+        so2 = ax2 * wox * wox + ay2 * woy * woy
+        mi = _beckmann_m(wiz, si2, K)
+        mo = _beckmann_m(woz, so2, K)
+        si = max(math.sqrt(si2), K[7])
+        so = max(math.sqrt(so2), K[7])
+        ai = wiz / si
+        ao = woz / so
+        ei = math.exp(-ai * ai) * K[6] / si  # dM/ds / s
+        eo = math.exp(-ao * ao) * K[6] / so
+        dix = ei * ax * wix * wix
+        diy = ei * ay * wiy * wiy
+        dox = eo * ax * wox * wox
+        doy = eo * ay * woy * woy
+        if corr:
+            den = K[4] * ((woz * mi + wiz * mo) - wiz * woz)
+            ddx = K[4] * (woz * dix + wiz * dox)
+            ddy = K[4] * (woz * diy + wiz * doy)
+        else:
+            den = K[4] * mi * mo
+            ddx = K[4] * (dix * mo + mi * dox)
+            ddy = K[4] * (diy * mo + mi * doy)
+    return g, c, g * (dlx - ddx / den), g * (dly - ddy / den)
+
+
+@njit(inline="always", **_OPTS)
+def _fresnel_grad(kind, c, p1, p2, K):
+    """(F, dF/dp1, dF/dp2) in the convention of :func:`_fresnel`."""
+    f = _fresnel(kind, c, p1, p2, K)
+    c2 = c * c
+    s2 = K[2] - c2
+    if kind == 3:
+        t1 = p1 - s2
+        A = math.sqrt(t1 * t1 + p2)
+        a = math.sqrt(max(K[1] * (A + t1), K[0]))
+        t_1 = A + c2
+        t_2 = K[3] * c * a
+        t_3 = A * c2 + s2 * s2
+        t_4 = t_2 * s2
+        rs = (t_1 - t_2) / (t_1 + t_2)
+        qq = t_3 / (t_3 + t_4)
+        iA = K[2] / max(A, K[7])
+        ia = K[1] * K[1] / a if a > K[7] else K[0]
+        out1 = K[0]
+        out2 = K[0]
+        for j in range(2):
+            dA = t1 * iA if j == 0 else K[1] * iA
+            dt1 = K[2] if j == 0 else K[0]
+            da = (dA + dt1) * ia
+            d1 = dA
+            d2 = K[3] * c * da
+            d3 = dA * c2
+            d4 = d2 * s2
+            drs = (d1 * (K[2] - rs) - d2 * (K[2] + rs)) / (t_1 + t_2)
+            dq = (d3 * t_4 - t_3 * d4) / ((t_3 + t_4) * (t_3 + t_4))
+            if j == 0:
+                out1 = drs * qq + rs * dq
+            else:
+                out2 = drs * qq + rs * dq
+        return f, out1, out2
+    if kind == 2:
+        ct2 = K[2] - s2 * p2
+        if ct2 <= K[0]:
+            return f, K[0], K[0]
+        ct = math.sqrt(ct2)
+        x = p1 * ct
+        y = p1 * c
+        rs = (c - x) / (c + x)
+        rp = (y - ct) / (y + ct)
+        bs = (c + x) * (c + x)
+        bp = (y + ct) * (y + ct)
+        d1 = rs * (-K[3] * c * ct / bs) + rp * (K[3] * ct * c / bp)
+        dct = -K[1] * s2 / max(ct, K[7])
+        d2 = rs * (-K[3] * c * p1 * dct / bs) + rp * (-K[3] * y * dct / bp)
+        return f, d1, d2
+    if kind == 1:
+        m = K[2] - c
+        m2 = m * m
+        return f, K[2] - m2 * m2 * m, K[0]
+    return f, K[0], K[0]
+
+
+@njit(nogil=True, **_OPTS)
+def mf_geometry_grad(wi, wo, ax, ay, dist, corr, K, g, c, dgx, dgy):
+    """Per direction pair: g = D G / (4 cosθi cosθo), c = cosθd and dg/dax, dg/day.
+
+    Below the horizon every output is 0 (c = 1).
+    """
+    for n in range(wi.shape[0]):
+        wiz = wi[n, 2]
+        woz = wo[n, 2]
+        if wiz <= K[0] or woz <= K[0]:
+            g[n] = K[0]
+            c[n] = K[2]
+            dgx[n] = K[0]
+            dgy[n] = K[0]
+            continue
+        g[n], c[n], dgx[n], dgy[n] = _geometry_grad(wi[n, 0], wi[n, 1], wiz, wo[n, 0],
+                                                    wo[n, 1], woz, ax, ay, dist, corr, K)
+
+
+@njit(nogil=True, **_OPTS)
+def fresnel_grad(kind, c, p1, p2, K, f, d1, d2):
+    """f[n, l], d1[n, l], d2[n, l] = F, dF/dp1, dF/dp2 at cosθd c[n], band l."""
+    for n in range(c.shape[0]):
+        for j in range(p1.shape[0]):
+            f[n, j], d1[n, j], d2[n, j] = _fresnel_grad(kind, c[n], p1[j], p2[j], K)

@@ -22,7 +22,17 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Model
-from .kernels import BECKMANN, FRESNEL_KINDS, GGX, constants, padded_width, paired, spectral
+from .kernels import (
+    BECKMANN,
+    FRESNEL_KINDS,
+    GGX,
+    constants,
+    fresnel_grad,
+    mf_geometry_grad,
+    padded_width,
+    paired,
+    spectral,
+)
 from .params import Param
 from .registry import register
 
@@ -134,6 +144,40 @@ class Microfacet(Model):
         if out is not None and out.size == n * n_wl:
             return out
         return res[:, 0] if mode == "grey" else res
+
+    def _derivatives(self, wi, wo, p, mode):
+        """(f, {name: df/dname}) in float64 (see :mod:`brdf.models.derivatives`)."""
+        K = constants(np.float64)
+        ax, ay = (float(a) for a in self._alphas())
+        corr = self._options["shadowing"] == "correlated"
+        n = wi.shape[0]
+        g, c, dgx, dgy = (np.empty(n) for _ in range(4))
+        mf_geometry_grad(wi, wo, ax, ay, self._DIST, corr, K, g, c, dgx, dgy)
+        kind, p1, p2 = self._fresnel_arrays(p, 1)
+        f_r, d1, d2 = (np.empty((n, p1.shape[0])) for _ in range(3))
+        fresnel_grad(kind, c, np.ascontiguousarray(p1, float), np.ascontiguousarray(p2, float),
+                     K, f_r, d1, d2)
+        g = g[:, None]
+        out = {}
+        if self._options["anisotropic"]:
+            out["alpha_x"] = dgx[:, None] * f_r
+            out["alpha_y"] = dgy[:, None] * f_r
+        else:
+            out["alpha"] = (dgx + dgy)[:, None] * f_r
+        fresnel = self._options["fresnel"]
+        if fresnel == "conductor":
+            eta, k = np.asarray(p["eta"], float), np.asarray(p["k"], float)
+            out["eta"] = g * (d1 * (2.0 * eta) + d2 * (8.0 * eta * k * k))
+            out["k"] = g * (d1 * (-2.0 * k) + d2 * (8.0 * eta * eta * k))
+        elif fresnel == "dielectric":
+            eta = np.asarray(p["eta"], float)
+            out["eta"] = g * (d1 - d2 * (2.0 / (eta * eta * eta)))
+        elif fresnel == "schlick":
+            out["f0"] = g * d1
+        f = g * f_r
+        if mode == "grey":
+            return f[:, 0], {k: v[:, 0] for k, v in out.items()}
+        return f, out
 
 
 @register

@@ -51,6 +51,17 @@ class Phong(Model):
         lobe = (n + 2.0) / (2.0 * np.pi) * powc(c, n)
         return p["kd"] / np.pi + p["ks"] * lobe
 
+    def _derivatives(self, wi, wo, p, mode):
+        """(f, {"kd", "ks", "exponent"}) in closed form (:mod:`brdf.models.derivatives`)."""
+        xi, yi, zi = columns(wi, mode)
+        xo, yo, zo = columns(wo, mode)
+        n = float(p["exponent"])
+        c = zi * zo - (xi * xo + yi * yo)
+        pw = powc(c, n)
+        lobe = (n + 2.0) / (2.0 * np.pi) * pw
+        dlobe = pw / (2.0 * np.pi) + lobe * _log_pos(c)
+        return _amplitudes(p, lobe, dlobe, "exponent")
+
 
 @register
 class BlinnPhong(Model):
@@ -72,3 +83,31 @@ class BlinnPhong(Model):
         cos_h = hz / np.sqrt(np.maximum(h2, np.finfo(wi.dtype).tiny))
         lobe = blinn_phong_norm(n) * powc(cos_h, n)
         return p["kd"] / np.pi + p["ks"] * lobe
+
+    def _derivatives(self, wi, wo, p, mode):
+        """(f, {"kd", "ks", "exponent"}) in closed form (:mod:`brdf.models.derivatives`)."""
+        xi, yi, zi = columns(wi, mode)
+        xo, yo, zo = columns(wo, mode)
+        n = float(p["exponent"])
+        _, _, hz, h2 = half_terms(xi, yi, zi, xo, yo, zo)
+        cos_h = hz / np.sqrt(np.maximum(h2, np.finfo(wi.dtype).tiny))
+        e = np.exp2(-0.5 * n)
+        norm = blinn_phong_norm(n)
+        dlog_norm = 1.0 / (n + 2.0) + 1.0 / (n + 4.0) - (1.0 - 0.5 * np.log(2.0) * e) / (e + n)
+        lobe = norm * powc(cos_h, n)
+        dlobe = lobe * (dlog_norm + _log_pos(cos_h))
+        return _amplitudes(p, lobe, dlobe, "exponent")
+
+
+def _log_pos(c):
+    """ln c where c > 0, else 0 (where the lobe and its derivatives vanish)."""
+    pos = c > 0
+    return np.where(pos, np.log(np.where(pos, c, 1.0)), 0.0)
+
+
+def _amplitudes(p, lobe, dlobe, name):
+    """(f, derivatives) of f = kd/π + ks * lobe, with d lobe / d ``name`` given."""
+    ks = p["ks"]
+    f = p["kd"] / np.pi + ks * lobe
+    return f, {"kd": np.full(f.shape, 1.0 / np.pi), "ks": np.broadcast_to(lobe, f.shape),
+               name: ks * dlobe}

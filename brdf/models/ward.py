@@ -65,3 +65,28 @@ class Ward(Model):
         r = h2 / hz2
         lobe = (np.exp(-t) * r) * (1.0 / hz2) / (np.pi * ax * ay)  # = |H|²/Hz⁴ exp(-t)
         return p["kd"] / np.pi + p["ks"] * lobe
+
+    def _derivatives(self, wi, wo, p, mode):
+        """(f, {"kd", "ks", alphas}) in closed form (:mod:`brdf.models.derivatives`).
+
+        d lobe / d ax = lobe (2 Hx² / (ax³ Hz²) - 1 / ax), and likewise for ay.
+        """
+        ax, ay = (float(a) for a in self._alphas(p))
+        hx, hy, hz, h2 = half_terms(*columns(wi, mode), *columns(wo, mode))
+        floor = 16 * np.finfo(wi.dtype).tiny
+        hz2 = np.maximum(hz * hz, floor)
+        with np.errstate(over="ignore"):
+            t = (hx * hx / (ax * ax) + hy * hy / (ay * ay)) / hz2
+            lobe = (np.exp(-t) * (h2 / hz2)) * (1.0 / hz2) / (np.pi * ax * ay)
+            live = lobe > 0
+            gx = np.where(live, 2.0 * hx * hx / (ax**3 * hz2) - 1.0 / ax, 0.0)
+            gy = np.where(live, 2.0 * hy * hy / (ay**3 * hz2) - 1.0 / ay, 0.0)
+        ks = p["ks"]
+        f = p["kd"] / np.pi + ks * lobe
+        out = {"kd": np.full(f.shape, 1.0 / np.pi), "ks": np.broadcast_to(lobe, f.shape)}
+        if self._options["anisotropic"]:
+            out["alpha_x"] = ks * lobe * gx
+            out["alpha_y"] = ks * lobe * gy
+        else:
+            out["alpha"] = ks * lobe * (gx + gy)
+        return f, out
