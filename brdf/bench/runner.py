@@ -30,6 +30,7 @@ MEASUREMENTS: dict[str, str] = {
     "store": "store lookup throughput vs the machine's random-gather bound",
     "xyz": "spectral -> XYZ vs colour-science msds_to_XYZ",
     "fit": "fit error vs fit time per model and loss (Pareto front)",
+    "texels": "per-texel fitting, texels/s on one core and against workers",
     "mcmc": "MCMC steps/s and time to a target ESS",
     "render": "render time vs dE00 for wavelength counts, with and without the plan",
     "tables": "table resolution vs interpolation error and memory",

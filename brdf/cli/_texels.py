@@ -32,8 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--scheduler", metavar="ADDRESS", default=None,
         help="dask.distributed scheduler address (tcp://host:8786), or processes, threads, "
              "synchronous (default: a local process pool from 64 texels on)")
-    add("--block", type=int, default=64, metavar="N",
-        help="texels per dask task and per done mark (default 64)")
+    add("--block", type=int, default=None, metavar="N",
+        help="texels per dask task and per done mark (default: four blocks a worker, "
+             "at most 64; a resumed run keeps its own)")
     add("--workers", type=int, default=None, metavar="N",
         help="local pool size (default: the CPU count)")
     add("--mcmc", default=None, metavar="N|IX,IY;...",
@@ -102,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
             options[key] = getattr(args, key)
     quiet = getattr(args, "quiet", False) or getattr(args, "json", False)
     opt = {k: getattr(args, k, d) for k, d in (
-        ("block", 64), ("scheduler", None), ("workers", None), ("overwrite", False),
+        ("block", None), ("scheduler", None), ("workers", None), ("overwrite", False),
         ("timeout", 10.0), ("mcmc", None), ("mcmc_steps", 2000))}
     res = fit_texels(model, args.data, args.output, loss=getattr(args, "loss", None),
                      block=opt["block"], scheduler=opt["scheduler"], workers=opt["workers"],

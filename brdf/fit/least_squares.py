@@ -19,6 +19,7 @@ from scipy.optimize import least_squares
 from .._checks import describe
 from .._threads import numba_threads
 from ..errors import BRDFTypeError, BRDFValueError
+from . import compiled
 from .data import as_fit_data
 from .initial import InitInfo, Start, inside, starting_points
 from .layout import Layout, current_values
@@ -31,6 +32,7 @@ __all__ = ["fit", "resolve_model", "time_eval"]
 
 INIT_METHODS = ("auto", "model")
 JAC_METHODS = ("auto", "analytic", "2-point", "3-point")
+SOLVERS = ("auto", "compiled", "scipy")
 SPARSE_ABOVE = 4_000_000  # Jacobian entries (32 MB dense) beyond which it is sparse
 SPARSE_BANDS = 6  # per-band fits with at least this many bands use the sparse Jacobian
 
@@ -147,6 +149,7 @@ def fit(
     threads: int | None = None,
     sparse: bool | None = None,
     seed: int = 0,
+    solver: str = "auto",
 ) -> FitResult:
     """Fit a model (or a sum of lobes) to a measurement dataset, table or file.
 
@@ -201,6 +204,12 @@ def fit(
         more than 4e6 Jacobian entries); dense Jacobian + exact SVD steps otherwise.
     seed : int
         Seed of the quasi-random grid used when the full grid is too large.
+    solver : {"auto", "compiled", "scipy"}
+        ``"auto"``: the compiled Levenberg-Marquardt solver of :mod:`brdf.fit.compiled`
+        (initialisation included) where it covers the model, layout and loss (lambert,
+        isotropic ggx / beckmann and lambert + one of them; ``wls``, ``l2``,
+        ``cosine``, ``relative``; ``init="auto"``; an analytic ``jac``), else scipy's
+        ``trf``; ``"compiled"`` requires it; ``"scipy"`` never uses it.
 
     Returns
     -------
@@ -230,6 +239,8 @@ def fit(
         raise BRDFValueError(f"init must be one of {INIT_METHODS}; got {init!r}")
     if jac not in JAC_METHODS:
         raise BRDFValueError(f"jac must be one of {JAC_METHODS}; got {jac!r}")
+    if solver not in SOLVERS:
+        raise BRDFValueError(f"solver must be one of {SOLVERS}; got {solver!r}")
     if not isinstance(n_starts, int | np.integer) or n_starts < 1:
         raise BRDFValueError(f"n_starts must be an integer >= 1; got {n_starts!r}")
     fd = as_fit_data(data, nan_policy=nan_policy)
@@ -238,12 +249,12 @@ def fit(
                     init=init, n_starts=n_starts, nan_policy=nan_policy,
                     absolute_sigma=absolute_sigma, jac=jac, ftol=ftol, xtol=xtol, gtol=gtol,
                     max_nfev=max_nfev, grid_per_decade=grid_per_decade,
-                    measure_eval=measure_eval, sparse=sparse, seed=seed)
+                    measure_eval=measure_eval, sparse=sparse, seed=seed, solver=solver)
 
 
 def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, nan_policy,
          absolute_sigma, jac, ftol, xtol, gtol, max_nfev, grid_per_decade, measure_eval,
-         sparse, seed) -> FitResult:
+         sparse, seed, solver) -> FitResult:
     model = resolve_model(model_or_name)
     loss = check_loss(loss, fd)
     layout = Layout(model, fd.wavelengths, fixed=fixed, spectral=spectral, initial=initial)
@@ -262,15 +273,73 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
             f"jac='analytic' needs analytic derivatives in every lobe; {describe(model)} has "
             "none (use jac='auto' or '2-point')")
     obj.use_analytic = obj.analytic_available and jac in ("auto", "analytic")
-    problem = _Problem(obj, central=(jac == "3-point"))
     if absolute_sigma is None:
         absolute_sigma = loss == "wls"
+    plan = None
+    if solver in ("auto", "compiled") and init == "auto" and jac in ("auto", "analytic"):
+        plan = compiled.plan(layout, loss, per_decade=grid_per_decade)
+    if solver == "compiled" and plan is None:
+        raise BRDFValueError(
+            f"solver='compiled' covers lambert, ggx, beckmann and lambert + one of them "
+            f"(isotropic) with init='auto', an analytic jac and a loss in {compiled.LOSSES}; "
+            f"got {describe(model)} with loss {loss!r}")
 
     # one-time JIT compilation of the model's kernels is not part of the fit's cost:
     # warm them up on two samples before the clock starts
     layout.model_at(layout.to_free(layout.start_values)).eval(
         fd.wi[:2], fd.wo[:2], wavelength=fd.wavelengths)
+    if plan is not None:
+        compiled.solve(plan, fd.subset(np.arange(min(2, fd.n_samples))), loss, n_starts=1,
+                       max_it=1)
     t_start = time.perf_counter()
+    if plan is not None:
+        obj.use_sparse = False  # the covariance at the end: dense, exact SVD
+        run = _optimise_compiled(plan, fd, loss, n_starts, max_nfev)
+    else:
+        run = _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev,
+                              grid_per_decade, seed)
+    fit_seconds = time.perf_counter() - t_start
+    return _result(obj, model, run, fit_seconds, absolute_sigma=absolute_sigma,
+                   measure_eval=measure_eval, options={
+                       "spectral": spectral if isinstance(spectral, str) else list(spectral),
+                       "fixed": sorted(layout.fixed), "nan_policy": nan_policy, "jac": jac,
+                       "ftol": ftol, "xtol": xtol, "gtol": gtol, "n_starts": n_starts,
+                       "max_nfev": run["budget"], "seed": seed,
+                       "sparse_jacobian": obj.use_sparse and plan is None,
+                       "analytic_jacobian": obj.use_analytic or plan is not None,
+                       "solver": "compiled" if plan is not None else "scipy"})
+
+
+_STATUS = {0: "The maximum number of iterations is exceeded.",
+           1: "The scaled gradient vanished.",
+           2: "The cost changed by less than 1e-15 relative.",
+           3: "The step was below 1e-12 of |x|."}
+
+
+def _optimise_compiled(plan, fd, loss, n_starts, max_nfev) -> dict:
+    """Initialisation, race and refinement in :mod:`brdf.fit.compiled`."""
+    p = plan.n_free
+    budget = max_nfev or 100 * (p + 1)
+    u, _, nit, status, _, nev = compiled.solve(plan, fd, loss, n_starts=n_starts,
+                                               max_it=budget)
+    info = InitInfo(sorted(n for r, n in plan.roles.items()
+                           if plan.ri[r, 0] and (r == compiled.KD or (
+                               r == compiled.PA and plan.meta[4] == 1))),
+                    {plan.roles[r]: [float(plan.gvals[r, 0]),
+                                     float(plan.gvals[r, plan.gsize[r] - 1]),
+                                     int(plan.gsize[r])]
+                     for r in range(4) if plan.gsize[r] > 0},
+                    int(np.prod([g for g in plan.gsize if g > 0])) + 1, 0, float("nan"))
+    return {"u": u, "nfev": nit, "njev": nit, "status": status, "message": _STATUS[status],
+            "info": info, "starts": n_starts, "budget": budget, "method": "auto",
+            "evaluations": nev}
+
+
+def _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev, grid_per_decade,
+                    seed) -> dict:
+    """Initialisation (:mod:`brdf.fit.initial`), race and refinement with scipy's trf."""
+    layout = obj.layout
+    problem = _Problem(obj, central=(jac == "3-point"))
     start = dict(layout.start_values)
     if init == "auto":
         starts, info = starting_points(obj, start, per_decade=grid_per_decade,
@@ -293,10 +362,18 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
     else:
         u0, nfev = layout.to_free(starts[0].values), 0
     sol = _run(problem, u0, max_nfev=budget, **tol)
-    fit_seconds = time.perf_counter() - t_start
-    nfev += sol.nfev
+    return {"u": sol.x, "nfev": nfev + sol.nfev, "njev": problem.njev,
+            "status": int(sol.status), "message": str(sol.message), "info": info,
+            "starts": len(starts), "budget": budget, "method": init}
 
-    u = sol.x
+
+def _result(obj, model, run, fit_seconds, *, absolute_sigma, measure_eval,
+            options) -> FitResult:
+    """The :class:`FitResult` at the optimum ``run["u"]``: covariance, metrics, report."""
+    layout, fd, loss = obj.layout, obj.data, obj.loss
+    p = layout.n_free
+    info = run["info"]
+    u = run["u"]
     f = obj.model_values(u)
     r = obj.residuals_of(f)
     jac_u = obj.jacobian(u, central=True)
@@ -308,8 +385,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
     met.update(aic=ic["aic"], bic=ic["bic"])
     fitted = layout.model_at(u)
     eval_s = time_eval(fitted, fd) if measure_eval else float("nan")
-    converged = bool(sol.status > 0)
-    message = str(sol.message)
+    converged = bool(run["status"] > 0)
+    message = run["message"]
     at_bounds = _at_bounds(layout, u)
     if at_bounds:
         message += (f" (at a bound: {', '.join(at_bounds)}; the bounded map is flat there, "
@@ -330,26 +407,22 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
         wavelengths=fd.wavelengths,
         fit_seconds=fit_seconds,
         eval_seconds=eval_s,
-        n_evaluations=obj.n_evals,
-        nfev=nfev,
-        njev=problem.njev,
+        n_evaluations=obj.n_evals + run.get("evaluations", 0),
+        nfev=run["nfev"],
+        njev=run["njev"],
         converged=converged,
-        status=int(sol.status),
+        status=int(run["status"]),
         message=message,
         rank=rank,
-        init={"method": init, "linear": info.linear, "grid": info.grid,
+        init={"method": run["method"], "linear": info.linear, "grid": info.grid,
               "grid_points": info.n_points, "evaluations": info.evaluations,
-              "starts": len(starts), "best_grid_cost": info.best_cost,
+              "starts": run["starts"], "best_grid_cost": info.best_cost,
               "start_values": _plain(current_values(model))},
         absolute_sigma=bool(absolute_sigma),
         at_bounds=at_bounds,
         data_path=fd.path,
         data_provenance=fd.provenance,
-        options={"spectral": spectral if isinstance(spectral, str) else list(spectral),
-                 "fixed": sorted(layout.fixed), "nan_policy": nan_policy, "jac": jac,
-                 "ftol": ftol, "xtol": xtol, "gtol": gtol, "n_starts": n_starts,
-                 "max_nfev": budget, "seed": seed, "sparse_jacobian": obj.use_sparse,
-                 "analytic_jacobian": obj.use_analytic},
+        options=options,
     )
 
 

@@ -188,8 +188,8 @@ def test_sparse_jacobian_path_equals_dense():
     y, s = noisy(true.eval(wi, wo, wavelength=wl), 6)
     data = {"wi": wi, "wo": wo, "values": y, "sigma": s, "wavelengths": wl}
     start = models.create("lambert") + models.create("ggx", fresnel="schlick")
-    dense = fit(start, data, sparse=False)
-    sparse = fit(start, data)  # 8 bands: sparse by default
+    dense = fit(start, data, sparse=False, solver="scipy")
+    sparse = fit(start, data, solver="scipy")  # 8 bands: sparse by default
     assert sparse.options["sparse_jacobian"] and not dense.options["sparse_jacobian"]
     assert sparse.converged and dense.converged
     np.testing.assert_allclose(sparse.theta, dense.theta, rtol=1e-7)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 
 import numpy as np
 import pytest
@@ -50,7 +51,8 @@ def test_summary_line_and_resume(data, tmp_path, capsys):
     line = capsys.readouterr().out.strip().splitlines()
     assert len(line) == 1 and f"{NX * NY}/{NX * NY} texels fitted" in line[0]
     assert _texels.run(_parse(argv)) == 0
-    assert "1 of 1 blocks already done" in capsys.readouterr().out
+    done = re.search(r"(\d+) of (\d+) blocks already done", capsys.readouterr().out)
+    assert done and done.group(1) == done.group(2)
 
 
 def test_fixed_parameter_and_mcmc_arg(data, tmp_path, capsys):

@@ -81,6 +81,10 @@ class TexelRun:
 def fit_block(spec: BlockSpec, model: dict, labels: list[str], options: dict) -> dict:
     """Fit every texel of one block (the body of a dask task).
 
+    Models, layouts and losses covered by :mod:`brdf.fit.compiled` are fitted in one
+    compiled call for the whole block (:mod:`brdf.fit.texels.batched`); any other
+    texel by texel with :func:`brdf.fit.fit`.
+
     Returns
     -------
     dict
@@ -89,7 +93,11 @@ def fit_block(spec: BlockSpec, model: dict, labels: list[str], options: dict) ->
         (``[[ix, iy, message]]`` of texels whose fit raised).
     """
     from ..least_squares import fit
+    from .batched import fit_block_compiled
 
+    done = fit_block_compiled(spec, model, labels, options)  # one compiled call, or None
+    if done is not None:
+        return done
     n, p = spec.hi - spec.lo, len(labels)
     out = {k: np.full((n, p) if per else n, fill, dtype=dt)
            for k, (dt, fill, per) in _maps.FIELDS.items()}
@@ -119,6 +127,25 @@ def fit_block(spec: BlockSpec, model: dict, labels: list[str], options: dict) ->
         out["fit_seconds"][k] = res.fit_seconds
     out["errors"] = errors
     return out
+
+
+#: the largest default block (texels per task)
+MAX_BLOCK = 64
+
+
+def _auto_block(output: Path, resume: bool, overwrite: bool, src, client, workers) -> int:
+    """The default block size (see :func:`fit_texels`)."""
+    if output.exists() and resume and not overwrite:
+        try:
+            return int(_maps.read_meta(output)["block"])
+        except Exception:  # noqa: BLE001 - not a maps file: the run reports it
+            pass
+    if client is not None:
+        n_workers = max(1, sum(client.nthreads().values()))
+    else:
+        n_workers = workers or os.cpu_count() or 1
+    n = max(1, int(np.sum(src.has_data)))
+    return int(max(1, min(MAX_BLOCK, -(-n // (4 * n_workers)))))
 
 
 def _check_block(block: Any) -> int:
@@ -177,7 +204,7 @@ def fit_texels(
     output: str | os.PathLike,
     *,
     loss: str | None = None,
-    block: int = 64,
+    block: int | None = None,
     scheduler: Any = None,
     workers: int | None = None,
     resume: bool = True,
@@ -204,8 +231,11 @@ def fit_texels(
         by block.
     loss : str, optional
         As for :func:`brdf.fit.fit`.
-    block : int
-        Texels per dask task (and per done mark).
+    block : int, optional
+        Texels per dask task (and per done mark).  Default: the block size of the
+        output being resumed, else enough blocks for every worker to have four
+        (``ceil(texels / (4 * workers))``, at most :data:`MAX_BLOCK`), so that a
+        9-texel job on 2 workers runs on both.
     scheduler : {"processes", "threads", "synchronous"}, str address or Client, optional
         Default: dask's local process pool (``"processes"``) when there are 64 texels
         or more to fit and more than one CPU, else ``"synchronous"`` (a pool costs
@@ -270,7 +300,8 @@ def fit_texels(
     [0.2, 0.6]
     """
     t_start = time.perf_counter()
-    block = _check_block(block)
+    if block is not None:
+        block = _check_block(block)
     check_scheduler(scheduler)
     require_dask()
     from ..least_squares import resolve_model
@@ -290,6 +321,8 @@ def fit_texels(
     client = None if scheduler is None or scheduler in SCHEDULERS else connect(scheduler,
                                                                                timeout)
     try:
+        if block is None:
+            block = _auto_block(Path(output), resume, overwrite, src, client, workers)
         return _fit_all(output, src, model_dict, labels, names, loss, options, block, resume,
                         overwrite, mc, client, scheduler, workers, progress, fsync, on_block,
                         t_start)
