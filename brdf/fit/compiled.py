@@ -27,7 +27,7 @@ a golden-section search rather than scipy's least squares on the tied parameters
 only the starts within :data:`RACE_FACTOR` of the best polished cost are raced; and
 the local method is Levenberg-Marquardt instead of scipy's trust-region reflective.
 Both converge to the same optimum, to
-which this solver iterates until the cost stops changing at 1e-15 relative (tighter
+which this solver iterates until the cost stops changing at 1e-12 relative (tighter
 than scipy's 1e-10).  Where the data admit several optima, the two may pick
 different ones.  :func:`plan` returns ``None`` for every other model, layout or loss.
 """
@@ -59,6 +59,10 @@ GOLDEN_STEPS = 20
 #: raced (brdf.fit.fit's scipy path races every start): a start that far behind after
 #: variable projection of its non-linear parameters seldom wins
 RACE_FACTOR = 2.0
+#: termination: the cost changed by < FTOL relative, or the step was < XTOL of |u|
+#: (100 x tighter than brdf.fit.fit's default scipy tolerances of 1e-10)
+FTOL = 1e-12
+XTOL = 1e-12
 MAX_GRID = 400
 _K = constants(np.float64)  # a global array: numba freezes it into the kernels
 
@@ -253,7 +257,7 @@ def _lm(u, max_it, wi, wo, y, w, meta, ri, rf, fixed, work):
     """Levenberg-Marquardt from u (modified in place): (cost, iterations, status,
     evaluations).
 
-    status: 2 the cost changed by < 1e-15 relative, 3 the step was < 1e-12 of |u|,
+    status: 2 the cost changed by < FTOL relative, 3 the step was < XTOL of |u|,
     1 the scaled gradient vanished, 0 the iteration budget ran out.
     """
     A, A2, M, L, g, g2, step, un, D2, th, dth, cols, fr = work
@@ -314,10 +318,10 @@ def _lm(u, max_it, wi, wo, y, w, meta, ri, rf, fixed, work):
                 A[i, k] = A2[i, k]
         cost = new
         lam = max(lam * 0.25, 1e-15)
-        if drop <= 1e-15 * cost:
+        if drop <= FTOL * cost:
             status = 2
             break
-        if math.sqrt(sn) <= 1e-12 * (1e-12 + math.sqrt(un_)):
+        if math.sqrt(sn) <= XTOL * (XTOL + math.sqrt(un_)):
             status = 3
             break
     return cost, it, status, n_acc

@@ -312,7 +312,7 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
 
 _STATUS = {0: "The maximum number of iterations is exceeded.",
            1: "The scaled gradient vanished.",
-           2: "The cost changed by less than 1e-15 relative.",
+           2: "The cost changed by less than 1e-12 relative.",
            3: "The step was below 1e-12 of |x|."}
 
 
