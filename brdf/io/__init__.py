@@ -138,7 +138,7 @@ def load(path: str | os.PathLike, format: str | None = None):
 
         return load_result(path)
     if kind == "maps":
-        from ..fit.maps import load_maps
+        from ..fit.texels.maps import load_maps
 
         return load_maps(path)
     raise BRDFFormatError(f"format must be one of {FORMATS}; got {kind!r}")

@@ -119,7 +119,7 @@ def _load_file(path: Path, group: str | None, what: str):
 
         return load_result(path, group).material
     if kind == "maps":
-        from ..fit.maps import load_maps
+        from ..fit.texels.maps import load_maps
         from .maps import MapsMaterial
 
         return MapsMaterial(load_maps(path))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ import pytest
 from brdf.cli import _texels
 from brdf.cli import fit as fit_cli
 from brdf.errors import BRDFValueError
-from brdf.fit.maps import load_maps
+from brdf.fit.texels.maps import load_maps
 
 from .test_texels_helpers import NX, NY, sv_file, truth_maps
 
@@ -50,7 +51,8 @@ def test_summary_line_and_resume(data, tmp_path, capsys):
     line = capsys.readouterr().out.strip().splitlines()
     assert len(line) == 1 and f"{NX * NY}/{NX * NY} texels fitted" in line[0]
     assert _texels.run(_parse(argv)) == 0
-    assert "1 of 1 blocks already done" in capsys.readouterr().out
+    done = re.search(r"(\d+) of (\d+) blocks already done", capsys.readouterr().out)
+    assert done and done.group(1) == done.group(2)
 
 
 def test_fixed_parameter_and_mcmc_arg(data, tmp_path, capsys):
