@@ -209,7 +209,7 @@ def _grid_of(read_positions, n: int):
 
 
 def _from_file(path: Path) -> TexelSource:
-    from .. import _hdf5
+    from ... import _hdf5
 
     with _hdf5.open_untrusted(path) as f:
         fmt = f.attrs.get("format")
