@@ -1,6 +1,6 @@
 """Measurement 5: MCMC steps per second and time to a target effective sample size.
 
-``brdf.fit.mcmc.sample`` (emcee ensembles started at the least-squares optimum)
+``brdf.fit.bayes.sample`` (emcee ensembles started at the least-squares optimum)
 on a GGX conductor (alpha, eta, k) data set of 300 noisy samples
 (:func:`brdf.fit.synthetic.lobe_plan`, 3 % + 2e-3 sr^-1 noise), 32 walkers per
 ensemble, up to 5000 steps per ensemble (1000 with ``quick``).  A step is one
@@ -82,7 +82,7 @@ def _emcee_overhead(n_steps: int, seed: int = 0) -> float:
 
 def measure(quick: bool = False, progress: bool = False) -> dict:
     """Run measurement 5 and return its record (:mod:`brdf.bench._schema`)."""
-    from ..fit.mcmc import sample
+    from ..fit.bayes import sample
 
     data = dataset()
     max_steps = 1000 if quick else 5000
@@ -134,7 +134,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
             f"{conv}/{repeat} runs converged")
     return make_entry(
         "mcmc", "MCMC steps/s (32 walkers, GGX) and time to a target ESS",
-        ratio=ratio, ratio_definition="time per step: brdf.fit.mcmc.sample / plain emcee with "
+        ratio=ratio, ratio_definition="time per step: brdf.fit.bayes.sample / plain emcee with "
         "a numpy log-likelihood (= peer steps/s / our steps/s)",
         peer="emcee EnsembleSampler + numpy GGX likelihood", peer_status="present",
         target=">= 1000 steps/s", met=sps >= 1000, headline=head,
@@ -144,7 +144,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
                  "peer_runs": peer, "n_samples": len(data["values"])},
         plot={"title": "posterior: seconds per step vs 1/ESS (error of a mean ~ 1/sqrt(ESS))",
               "x_label": "wall seconds of the run", "y_label": "1 / ESS_min",
-              "series": [series("brdf.fit.mcmc.sample", [r["wall_seconds"] for r in runs],
+              "series": [series("brdf.fit.bayes.sample", [r["wall_seconds"] for r in runs],
                                 [1.0 / r["ess_min"] if r["ess_min"] > 0 else 0 for r in runs],
                                 [f"seed {i}" for i in range(repeat)])]},
         notes=notes)

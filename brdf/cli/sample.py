@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..fit.mcmc import sample
+    from ..fit.bayes import sample
     from .fit import _pairs
 
     post = sample(

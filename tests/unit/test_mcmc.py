@@ -13,10 +13,10 @@ from scipy import stats
 import brdf.models as M
 from brdf.errors import BRDFKeyError, BRDFValueError
 from brdf.fit import sample
+from brdf.fit.bayes.likelihood import LogPosterior
+from brdf.fit.bayes.priors import Prior, default_prior, resolve_priors
 from brdf.fit.data import as_fit_data
 from brdf.fit.layout import Layout
-from brdf.fit.likelihood import LogPosterior
-from brdf.fit.priors import Prior, default_prior, resolve_priors
 from tests.conftest import random_hemisphere
 
 

@@ -12,7 +12,7 @@ either shadowing) and their sum ``lambert + ggx|beckmann``, with the
 diffuse albedo shared or one value per band and every other parameter one
 scalar shared by all bands, Gaussian or Student-t likelihood, with or without the
 discrepancy / noise terms.  :func:`compile_batch` returns ``None`` for anything
-else and :class:`~brdf.fit.likelihood.LogPosterior` falls back to evaluating
+else and :class:`~brdf.fit.bayes.likelihood.LogPosterior` falls back to evaluating
 the model walker by walker.
 """
 
@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..models.kernels import FRESNEL_KINDS, _fresnel, _geometry, constants
+from ...models.kernels import FRESNEL_KINDS, _fresnel, _geometry, constants
 
 __all__ = ["compile_batch", "BatchLikelihood"]
 

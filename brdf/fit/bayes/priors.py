@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import describe
-from ..errors import BRDFKeyError, BRDFValueError
+from ..._checks import describe
+from ...errors import BRDFKeyError, BRDFValueError
 
 __all__ = ["Prior", "default_prior", "make_prior", "PRIOR_KINDS"]
 

@@ -15,7 +15,7 @@ or when the budget ``max_steps`` is spent; then the result says plainly that it
 has **not converged** and which test failed.  Burn-in is 2 τ_max and the
 thinning τ_min / 2 (emcee's advice).
 
-Chains persist in emcee's HDF5 layout (:mod:`brdf.fit.chains`), one group per
+Chains persist in emcee's HDF5 layout (:mod:`brdf.fit.bayes.chains`), one group per
 run and ensemble; calling :func:`sample` again with the same ``backend`` and
 ``run`` resumes the run where it stopped and continues the same chains.
 """
@@ -30,13 +30,13 @@ import emcee
 import numpy as np
 from tqdm.auto import tqdm
 
-from .._checks import describe
-from .._threads import numba_threads
-from ..errors import BRDFValueError
+from ..._checks import describe
+from ..._threads import numba_threads
+from ...errors import BRDFValueError
+from ..data import FitData, as_fit_data
+from ..least_squares import _auto_threads, fit
 from . import diagnostics
 from .chains import BufferedHDFBackend, run_group
-from .data import FitData, as_fit_data
-from .least_squares import _auto_threads, fit
 from .likelihood import LogPosterior
 from .posterior import Posterior, predictive_coverage
 from .priors import resolve_priors
@@ -160,11 +160,11 @@ def sample(
         parameter; ``"per_band"`` samples one value per wavelength).
     priors : dict, optional
         Overrides of the declared priors, ``{name: ("normal", mu, sd)}`` etc.
-        (:mod:`brdf.fit.priors`).
+        (:mod:`brdf.fit.bayes.priors`).
     likelihood : {"gaussian", "student_t"}
         Noise model; ``nu`` is the Student-t degrees of freedom.
     discrepancy : bool
-        Also sample a fractional model-discrepancy term (:mod:`brdf.fit.likelihood`).
+        Also sample a fractional model-discrepancy term (:mod:`brdf.fit.bayes.likelihood`).
     n_walkers, n_ensembles : int
         Walkers per ensemble (raised to 2 × dims when smaller) and independent ensembles.
     max_steps : int
@@ -178,7 +178,7 @@ def sample(
         predictive check (coverage of their 90 % predictive intervals).
     light : str or Spectrum, optional
         Carry the posterior to colour under this light
-        (:meth:`brdf.fit.posterior.Posterior.colour_under`).
+        (:meth:`brdf.fit.bayes.posterior.Posterior.colour_under`).
     backend : path, optional
         HDF5 file of the chains (default: in memory); ``run`` names the group;
         ``resume`` continues a stored run.

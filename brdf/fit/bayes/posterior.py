@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import save_figure
-from .._json import to_jsonable
+from ..._atomic import save_figure
+from ..._json import to_jsonable
 
 __all__ = ["Posterior", "predictive_coverage", "COLOUR_GEOMETRY"]
 

@@ -13,7 +13,7 @@ term (a fractional error of the model itself, sampled, log-uniform on
 uncertainties (log-uniform on [1e-6, 10] · max |y|).
 
 Coordinates: ``s = ln θ`` for log-declared parameters, ``θ`` otherwise
-(:mod:`brdf.fit.priors`).  :class:`LogPosterior` evaluates a whole batch of
+(:mod:`brdf.fit.bayes.priors`).  :class:`LogPosterior` evaluates a whole batch of
 walkers at once (emcee ``vectorize=True``); outside the prior's support a
 walker gets ``-inf`` without a model evaluation.
 """
@@ -25,10 +25,10 @@ import math
 import numpy as np
 from scipy.special import gammaln
 
-from ..errors import BRDFValueError
+from ...errors import BRDFValueError
+from ..data import FitData
+from ..layout import Layout, with_values
 from .batch import compile_batch
-from .data import FitData
-from .layout import Layout, with_values
 from .priors import Prior
 
 __all__ = ["LogPosterior", "LIKELIHOODS"]
@@ -55,7 +55,7 @@ class LogPosterior:
     discrepancy : bool
         Sample a fractional model-discrepancy term δ.
     batched : bool
-        Use the compiled batch likelihood of :mod:`brdf.fit.batch` where it covers
+        Use the compiled batch likelihood of :mod:`brdf.fit.bayes.batch` where it covers
         the model (default); ``False`` always evaluates the model walker by walker.
     """
 
