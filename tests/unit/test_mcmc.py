@@ -131,8 +131,10 @@ def test_well_posed_problem_converges_with_rhat_below_1_01():
     post = sample(GLOSSY, d, fixed=GLOSSY_FIXED, max_steps=4000, progress=False, seed=1)
     assert post.converged, post.reason
     assert all(r < 1.01 for r in post.rhat)
-    assert post.n_steps > 50 * np.max(post.tau)
-    assert 0.2 < post.acceptance < 0.9
+    target = post.options["ess_target"]
+    assert np.min(post.ess) >= target and np.min(post.ess_tail) >= target
+    assert post.options["linear"] == ["lambert.albedo"]  # integrated out, drawn exactly
+    assert 0.1 < post.acceptance < 0.95
     s = post.summary
     for name, true in (("lambert.albedo", 0.4), ("ggx.alpha", 0.25)):
         assert abs(s[name]["mean"] - true) < 5 * s[name]["sd"]
@@ -149,9 +151,10 @@ def test_well_posed_problem_converges_with_rhat_below_1_01():
 
 def test_a_short_budget_is_reported_as_not_converged():
     d = _data(GLOSSY, 200, 0.03, 8)
-    post = sample(GLOSSY, d, fixed=GLOSSY_FIXED, max_steps=60, check_every=20, progress=False)
+    post = sample(GLOSSY, d, fixed=GLOSSY_FIXED, max_steps=60, check_every=20, progress=False,
+                  ess_target=1e5)
     assert not post.converged
-    assert "tau" in post.reason
+    assert "ESS" in post.reason
     assert "NOT CONVERGED" in post.report()
     assert post.to_dict()["converged"] is False
 
@@ -213,7 +216,7 @@ def test_colour_interval_against_colour_science():
 # --------------------------------------------------------------- persistence
 def test_resumed_run_continues_the_same_chain(tmp_path):
     d = _data(GLOSSY, 150, 0.05, 14)
-    kw = dict(fixed=GLOSSY_FIXED, progress=False, check_every=50, tau_factor=1e6, seed=5,
+    kw = dict(fixed=GLOSSY_FIXED, progress=False, check_every=50, ess_target=1e9, seed=5,
               n_ensembles=2, flush_seconds=0.0)
     sample(GLOSSY, d, backend=tmp_path / "a.h5", max_steps=100, **kw)
     resumed = sample(GLOSSY, d, backend=tmp_path / "a.h5", max_steps=200, **kw)
@@ -231,7 +234,7 @@ def test_interrupted_run_loses_nothing(tmp_path, monkeypatch):
     import emcee
 
     d = _data(GLOSSY, 150, 0.05, 15)
-    kw = dict(fixed=GLOSSY_FIXED, progress=False, check_every=40, tau_factor=1e6, seed=6,
+    kw = dict(fixed=GLOSSY_FIXED, progress=False, check_every=40, ess_target=1e9, seed=6,
               n_ensembles=1, flush_seconds=60.0)
     real = emcee.EnsembleSampler.run_mcmc
     calls = {"n": 0}

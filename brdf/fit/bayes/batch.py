@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from ...models.kernels import FRESNEL_KINDS, _fresnel, _geometry, constants
 
-__all__ = ["compile_batch", "BatchLikelihood"]
+__all__ = ["compile_batch", "analyse", "BatchLikelihood"]
 
 _OPTS = dict(error_model="numpy", fastmath=False, cache=True)
 
@@ -42,9 +42,11 @@ def _fixed_fresnel(wi, wo, kind, p1, p2, K, out):
 
 
 @njit(parallel=True, **_OPTS)
-def _loglike(wi, wo, y, inv_var, log_var, mask, kd, alpha, p1, p2, fixed_f, disc, noise,
+def _loglike(wi, wo, y, inv_var, log_var, fref2, mask, kd, alpha, p1, p2, fixed_f, disc, noise,
              has_d, has_s, dist, corr, kind, student, nu, c_t, K, out):
-    """out[w] = ln L of walker w; y, inv_var, log_var, mask are (N, L).
+    """out[w] = ln L of walker w; y, inv_var, log_var, fref2, mask are (N, L).
+
+    ``fref2``: squared reference model values (the discrepancy term's scale).
 
     ``fixed_f`` (N,) holds the samples' Fresnel factors when no walker changes the
     Fresnel parameters (empty otherwise): it depends on the directions only.
@@ -81,7 +83,7 @@ def _loglike(wi, wo, y, inv_var, log_var, mask, kd, alpha, p1, p2, fixed_f, disc
                     r = y[i, j] - f
                     if extra:
                         var = 1.0 / inv_var[i, j] if inv_var[i, j] > 0.0 else 0.0
-                        var += d2 * f * f + s2n
+                        var += d2 * fref2[i, j] + s2n
                         iv = 1.0 / var
                         lv = math.log(var)
                     else:
@@ -178,7 +180,8 @@ class BatchLikelihood:
             else:
                 noise = np.ascontiguousarray(theta[:, n + j])
         out = np.empty(theta.shape[0])
-        _loglike(self.wi, self.wo, self.y, self.inv_var, self.log_var, self.mask, kd, alpha,
+        _loglike(self.wi, self.wo, self.y, self.inv_var, self.log_var, post.fref2_2d, self.mask,
+                 kd, alpha,
                  np.ascontiguousarray(p1), np.ascontiguousarray(p2), self.fixed_f, disc, noise,
                  has_d, has_s,
                  dist, corr, kind, post.likelihood == "student_t", post.nu, post._c_t, self.K,
@@ -191,6 +194,17 @@ _SPEC_ROLES = {"alpha": "alpha", "eta": "eta", "k": "k", "f0": "f0"}
 
 def compile_batch(post) -> BatchLikelihood | None:
     """A :class:`BatchLikelihood` for ``post``'s model, or ``None`` when not covered."""
+    found = analyse(post)
+    return None if found is None else BatchLikelihood(post, *found)
+
+
+def analyse(post):
+    """``(roles, has_d, has_s, dist, corr, kind)`` of ``post``'s model, or ``None``.
+
+    ``roles`` maps a kernel role (``kd``, ``alpha``, ``eta``, ``k``, ``f0``) to
+    ``("col", j)`` (free parameter ``j``), ``("cols", j, n)`` (a per-band diffuse
+    albedo) or ``("fixed", value)``.
+    """
     layout = post.layout
     model = layout.model
     comps = model.components if getattr(model, "name", "") == "sum" else [model]
@@ -237,4 +251,4 @@ def compile_batch(post) -> BatchLikelihood | None:
                     roles[role] = ("fixed", np.asarray(v, dtype=float))
                 else:
                     return None
-    return BatchLikelihood(post, roles, has_d, has_s, dist, corr, kind)
+    return roles, has_d, has_s, dist, corr, kind

@@ -2,26 +2,34 @@
 
 The least-squares fit (:func:`brdf.fit.fit`) starts the walkers in a small
 ball around its optimum, scaled by its standard errors.  Several *independent*
-ensembles (default 4) run side by side; every ``check_every`` steps the
-integrated autocorrelation time τ of every ensemble is measured, and the run
-stops when
+ensembles (default 4) run side by side.  What the sampler walks
+(:mod:`.likelihood`): the nonlinear parameters only (linear amplitudes are
+integrated out exactly and drawn from their conditional per stored draw),
+log-roughness, a conductor's Fresnel as Gulbrandsen's (r, g); with the dataset's
+instrument in the forward model.  Moves: differential evolution by default
+(``moves="de"``), emcee's stretch move on request.
 
-- every ensemble's chain is longer than ``tau_factor`` · τ (default 50),
-- τ changed by less than ``tau_rtol`` (1 %) since the last check, and
-- the rank-normalised R-hat across the ensembles is below ``rhat_target``
-  (1.01) for every parameter,
+Every ``check_every`` steps the verdict is taken (Vehtari et al. 2021): the run
+has **converged** when the rank-normalised split R-hat across the ensembles is
+below ``rhat_target`` (1.01) and the bulk and the tail ESS of every parameter
+reach ``ess_target`` (400).  τ (emcee's integrated autocorrelation time) sets the
+burn-in (2 τ_max) and the thinning (τ_min / 2) and is reported with its change
+since the last check and N / τ_max, not judged.  When the budget ``max_steps``
+is spent first the result says plainly that it has **not converged** and which
+test failed.  The posterior predictive check on held-out samples is part of the
+status: a coverage outside its binomial 99 % range reads "model does not fit the
+data".
 
-or when the budget ``max_steps`` is spent; then the result says plainly that it
-has **not converged** and which test failed.  Burn-in is 2 τ_max and the
-thinning τ_min / 2 (emcee's advice).
-
-Chains persist in emcee's HDF5 layout (:mod:`brdf.fit.bayes.chains`), one group per
-run and ensemble; calling :func:`sample` again with the same ``backend`` and
-``run`` resumes the run where it stopped and continues the same chains.
+Chains persist in emcee's HDF5 layout (:mod:`.chains`), one group per run and
+ensemble.  Calling :func:`sample` again with the same ``backend``, ``run`` and
+arguments returns the stored result unchanged (no step is run: the verdict of
+the stored chains is the same); ``more_steps=N`` continues the chains for N more
+steps per ensemble.
 """
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 from typing import Any
@@ -37,43 +45,55 @@ from ..data import FitData, as_fit_data
 from ..least_squares import _auto_threads, fit
 from . import diagnostics
 from .chains import BufferedHDFBackend, run_group
+from .forward import from_data
 from .likelihood import LogPosterior
+from .options import (
+    ConvergenceOptions,
+    LikelihoodOptions,
+    PredictiveOptions,
+    SamplerOptions,
+    split_options,
+)
 from .posterior import Posterior, predictive_coverage
 from .priors import resolve_priors
 
 __all__ = ["sample"]
 
 
-def _check_int(value, name, lo):
-    if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < lo:
-        raise BRDFValueError(f"{name} must be an integer >= {lo}; got {describe(value)}")
-    return int(value)
-
-
 def _split(fd: FitData, holdout: float, rng: np.random.Generator):
-    """(training data, held-out data or None): a random ``holdout`` fraction of the samples."""
-    if not (0.0 <= holdout < 1.0):
-        raise BRDFValueError(f"holdout must be a fraction in [0, 1); got {holdout!r}")
+    """(training data, held-out data or None, their indices): a random ``holdout`` share."""
     n_hold = int(round(holdout * fd.n_samples))
     if n_hold < 5 or fd.n_samples - n_hold < 5:
-        return fd, None
+        return fd, None, np.arange(fd.n_samples), None
     order = rng.permutation(fd.n_samples)
-    return fd.subset(np.sort(order[n_hold:])), fd.subset(np.sort(order[:n_hold]))
+    tr, ho = np.sort(order[n_hold:]), np.sort(order[:n_hold])
+    return fd.subset(tr), fd.subset(ho), tr, ho
 
 
 def _initial_ball(post: LogPosterior, start, n_walkers: int, ball: float, rng) -> np.ndarray:
     """Walkers around the least-squares optimum (in sampler coordinates), all in support."""
-    theta0 = np.concatenate([start.theta, np.zeros(len(post.extra))])
-    err = np.concatenate([np.sqrt(np.abs(np.diag(start.covariance))), np.zeros(len(post.extra))])
     n = post.layout.n_free
+    theta0 = np.concatenate([start.theta, np.zeros(len(post.extra))])
+    err = np.sqrt(np.abs(np.diag(start.covariance)))
+    err = np.where(np.isfinite(err), err, 0.0)
     for j, name in enumerate(post.extra):
         rmse = float(start.metrics.get("rmse", 0.0)) or 1e-3
         theta0[n + j] = 0.01 if name == "discrepancy" else rmse
     s0 = post.coordinates(theta0)
-    scale = np.where(post.log_coord, err[:n] / np.maximum(np.abs(theta0[:n]), 1e-300), err[:n])
-    scale = np.concatenate([scale, np.full(len(post.extra), 0.3)])
+    # scale of each sampler coordinate: the fit's error carried through the map
+    # (finite differences of coordinates(), so every change of variables is covered)
+    scale = np.zeros(s0.size)
+    for j in range(n):
+        if err[j] <= 0:
+            continue
+        for sign in (1.0, -1.0):
+            th = theta0.copy()
+            th[j] += sign * err[j]
+            ds = post.coordinates(th) - s0
+            scale = np.maximum(scale, np.where(np.isfinite(ds), np.abs(ds), 0.0))
+    scale[post.sampled_idx.size:] = 0.3
     bad = ~np.isfinite(scale) | (scale <= 0)
-    scale[bad] = 1e-3 * np.maximum(np.abs(s0[bad]), 1.0)
+    scale[bad] = 1e-3 * np.maximum(np.abs(np.nan_to_num(s0[bad])), 1.0)
     if not np.isfinite(post.log_prior(s0[None])[0]):
         raise BRDFValueError(
             f"the least-squares start {describe(theta0)} lies outside the prior's support; "
@@ -114,6 +134,24 @@ def _backends(path, run: str, n_ens: int, n_walkers: int, ndim: int, resume: boo
     return out
 
 
+def _moves(name: str):
+    if name == "de":
+        return [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
+    return None  # emcee's default stretch move
+
+
+def _stored_summary(path, run: str) -> dict | None:
+    if path is None or not Path(path).exists():
+        return None
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        g = f.get(f"runs/{run}")
+        if g is None or "summary" not in g.attrs:
+            return None
+        return json.loads(g.attrs["summary"])
+
+
 def sample(
     model_or_name: Any,
     data: Any,
@@ -122,28 +160,18 @@ def sample(
     fixed=None,
     spectral: str = "shared",
     priors: dict | None = None,
-    likelihood: str = "gaussian",
-    nu: float = 4.0,
-    discrepancy: bool = False,
-    n_walkers: int = 32,
-    n_ensembles: int = 4,
-    max_steps: int = 5000,
-    check_every: int = 200,
-    tau_factor: float = 50.0,
-    tau_rtol: float = 0.01,
-    rhat_target: float = 1.01,
-    ball: float = 0.1,
-    holdout: float = 0.1,
-    light=None,
-    colour_draws: int = 200,
+    likelihood_options: LikelihoodOptions | None = None,
+    sampler: SamplerOptions | None = None,
+    convergence: ConvergenceOptions | None = None,
+    predictive: PredictiveOptions | None = None,
     backend: str | Path | None = None,
     run: str = "default",
     resume: bool = True,
-    flush_seconds: float = 1.0,
+    more_steps: int = 0,
     nan_policy: str = "raise",
-    threads: int | None = None,
     seed: int = 0,
     progress: bool = True,
+    **options: Any,
 ) -> Posterior:
     """Sample the posterior of a model's parameters given a dataset.
 
@@ -160,40 +188,33 @@ def sample(
         parameter; ``"per_band"`` samples one value per wavelength).
     priors : dict, optional
         Overrides of the declared priors, ``{name: ("normal", mu, sd)}`` etc.
-        (:mod:`brdf.fit.bayes.priors`).
-    likelihood : {"gaussian", "student_t"}
-        Noise model; ``nu`` is the Student-t degrees of freedom.
-    discrepancy : bool
-        Also sample a fractional model-discrepancy term (:mod:`brdf.fit.bayes.likelihood`).
-    n_walkers, n_ensembles : int
-        Walkers per ensemble (raised to 2 × dims when smaller) and independent ensembles.
-    max_steps : int
-        Budget of steps per ensemble (stored steps of a resumed run count).
-    check_every, tau_factor, tau_rtol, rhat_target
-        The convergence test (module docstring).
-    ball : float
-        Initial spread of the walkers in units of the fit's standard errors.
-    holdout : float
-        Fraction of the samples held out of the likelihood for the posterior
-        predictive check (coverage of their 90 % predictive intervals).
-    light : str or Spectrum, optional
-        Carry the posterior to colour under this light
-        (:meth:`brdf.fit.bayes.posterior.Posterior.colour_under`).
+        (:mod:`brdf.fit.bayes.priors`), stated in the model's own parameters.
+    likelihood_options, sampler, convergence, predictive : option groups
+        :class:`~brdf.fit.bayes.options.LikelihoodOptions` (likelihood, nu,
+        discrepancy, linear, fresnel, instrument),
+        :class:`~brdf.fit.bayes.options.SamplerOptions` (n_walkers, n_ensembles,
+        max_steps, check_every, ball, moves, threads, flush_seconds),
+        :class:`~brdf.fit.bayes.options.ConvergenceOptions` (rhat_target,
+        ess_target, tau_factor), :class:`~brdf.fit.bayes.options.PredictiveOptions`
+        (holdout, level, light, colour_draws).
+    **options
+        Any field of those groups by name (``max_steps=2000``, ``light="D65"``).
     backend : path, optional
         HDF5 file of the chains (default: in memory); ``run`` names the group;
-        ``resume`` continues a stored run.
-    threads : int, optional
-        numba threads of the model kernels (default 1 for small datasets).
+        ``resume`` continues a stored run; a finished run is returned unchanged
+        unless ``more_steps`` asks for more steps per ensemble.
     seed : int
-        Seeds the split, the initial ball and every ensemble's random state.
+        Seeds the split, the initial ball, every ensemble's random state and the
+        amplitudes' draws.
     progress : bool
         A tqdm progress bar over the steps.
 
     Returns
     -------
     Posterior
-        Summaries (mean, sd, q05, q50, q95), τ, ESS, R-hat, acceptance,
-        convergence, timings, the predictive check and (with ``light``) colour.
+        Summaries (mean, sd, q05, q50, q95), τ, bulk and tail ESS, R-hat,
+        acceptance, the verdict, timings, the predictive check and (with
+        ``light``) colour.
 
     Examples
     --------
@@ -208,20 +229,21 @@ def sample(
     >>> bool(abs(post.summary["albedo"]["mean"] - 0.5) < 0.01)
     True
     """
-    n_walkers = _check_int(n_walkers, "n_walkers", 2)
-    n_ens = _check_int(n_ensembles, "n_ensembles", 1)
-    max_steps = _check_int(max_steps, "max_steps", 1)
-    check_every = _check_int(check_every, "check_every", 1)
-    colour_draws = _check_int(colour_draws, "colour_draws", 1)
-    if not (tau_factor > 0 and tau_rtol > 0 and rhat_target > 1 and ball > 0):
-        raise BRDFValueError(
-            "tau_factor and tau_rtol must be > 0, rhat_target > 1 and ball > 0; got "
-            f"{tau_factor!r}, {tau_rtol!r}, {rhat_target!r}, {ball!r}"
-        )
+    lo, so, co, po = split_options(
+        {LikelihoodOptions: likelihood_options, SamplerOptions: sampler,
+         ConvergenceOptions: convergence, PredictiveOptions: predictive}, options)
+    if not isinstance(more_steps, int | np.integer) or more_steps < 0:
+        raise BRDFValueError(f"more_steps must be an integer >= 0; got {describe(more_steps)}")
     rng = np.random.default_rng(seed)
     fd = as_fit_data(data, nan_policy=nan_policy)
-    train, held = _split(fd, holdout, rng)
-    with numba_threads(_auto_threads(threads, train.n_values)):
+    fwd_all = None
+    if lo.instrument is not False and lo.instrument is not None:
+        fwd_all = from_data(fd, None if lo.instrument in (True, "auto") else lo.instrument)
+    train, held, i_tr, i_ho = _split(fd, po.holdout, rng)
+    fwd = None if fwd_all is None else fwd_all.subset(i_tr)
+    fwd_held = None if (fwd_all is None or held is None) else fwd_all.subset(i_ho)
+    stored = _stored_summary(backend, run) if resume else None
+    with numba_threads(_auto_threads(so.threads, train.n_values)):
         t_fit = time.perf_counter()
         if start is None:
             start = fit(model_or_name, train, fixed=fixed, spectral=spectral,
@@ -229,35 +251,40 @@ def sample(
         fit_seconds = time.perf_counter() - t_fit
         layout = start.layout
         pri = resolve_priors(layout.decls, layout.free_names(), priors)
-        post = LogPosterior(layout, train, pri, likelihood=likelihood, nu=nu,
-                            discrepancy=discrepancy)
+        post = LogPosterior(layout, train, pri, likelihood=lo.likelihood, nu=lo.nu,
+                            discrepancy=lo.discrepancy, linear=lo.linear, fresnel=lo.fresnel,
+                            forward=fwd, reference=start.model)
         ndim = post.ndim
-        n_walkers = max(n_walkers, 2 * ndim)
+        n_walkers = max(so.n_walkers, 2 * ndim)
+        n_ens = so.n_ensembles
         backends = _backends(None if backend is None else Path(backend), run, n_ens, n_walkers,
-                             ndim, resume, flush_seconds)
+                             ndim, resume, so.flush_seconds)
         samplers, todo = [], []
         for k, (b, resumes) in enumerate(backends):
-            s = emcee.EnsembleSampler(n_walkers, ndim, post, vectorize=True, backend=b)
+            s = emcee.EnsembleSampler(n_walkers, ndim, post, vectorize=True, backend=b,
+                                      moves=_moves(so.moves))
             if resumes:
                 todo.append(None)
             else:
                 sub = np.random.default_rng([seed, k])
-                todo.append(_initial_ball(post, start, n_walkers, ball, sub))
+                todo.append(_initial_ball(post, start, n_walkers, so.ball, sub))
                 s.random_state = np.random.RandomState(int(sub.integers(2**31))).get_state()
             samplers.append(s)
-        t0 = time.perf_counter()
         done0 = min(s.iteration for s in samplers)
-        tau_prev, status = None, {}
+        max_steps = max(so.max_steps, done0 + int(more_steps)) if more_steps else so.max_steps
+        t0 = time.perf_counter()
+        status, tau_prev = {}, None
         bar = tqdm(total=max_steps * n_ens, initial=done0 * n_ens, disable=not progress,
                    desc="sample", unit="step", leave=False)
         try:
             while True:
                 done = min(s.iteration for s in samplers)
-                status = _convergence(samplers, tau_prev, tau_factor, tau_rtol, rhat_target)
+                fresh = done > done0 or not more_steps
+                status = _verdict(samplers, post, co, tau_prev, seed)
                 tau_prev = status["tau"]
-                if status["converged"] or done >= max_steps:
+                if done >= max_steps or (status["converged"] and fresh):
                     break
-                n = min(check_every, max_steps - done)
+                n = min(so.check_every, max_steps - done)
                 for k, s in enumerate(samplers):
                     s.run_mcmc(todo[k], n, progress=False, skip_initial_state_check=True)
                     todo[k] = None
@@ -269,63 +296,89 @@ def sample(
                     s.backend.flush()
         wall = time.perf_counter() - t0
         steps_run = sum(s.iteration for s in samplers) - done0 * n_ens
-        chains = [s.get_chain() for s in samplers]
-        burn, thin = status["burn"], status["thin"]
-        pooled = diagnostics.pooled_chains(chains, burn, thin)
-        flat_s = pooled.reshape(-1, ndim)
-        draws = post.natural(flat_s)
-        coverage = None if held is None else predictive_coverage(post, draws, held, rng)
+        draws = status["draws"].reshape(-1, status["draws"].shape[-1])
+        coverage = None
+        if held is not None:
+            coverage = predictive_coverage(post, draws, held, np.random.default_rng([seed, 3]),
+                                           level=po.level, forward=fwd_held)
         acceptance = float(np.mean([np.mean(s.acceptance_fraction) for s in samplers]))
+    timings = {"wall_seconds": wall, "fit_seconds": fit_seconds,
+               "steps_per_second": steps_run / wall if wall > 0 and steps_run else float("nan")}
+    if steps_run == 0 and stored is not None:  # a finished run: its own timings
+        timings = {k: stored.get(k, v) for k, v in timings.items()}
+        status["tau_report"] = stored.get("tau_report", status["tau_report"])
     result = Posterior(
         labels=post.labels, draws=draws, post=post, start=start, tau=status["tau"],
-        ess=diagnostics.ess(pooled), rhat=diagnostics.rhat(pooled), acceptance=acceptance,
-        converged=bool(status["converged"]), reason=status["reason"],
-        n_steps=int(min(s.iteration for s in samplers)), burn=int(burn), thin=int(thin),
-        n_walkers=n_walkers, n_ensembles=n_ens, wall_seconds=wall, fit_seconds=fit_seconds,
-        steps_per_second=steps_run / wall if wall > 0 and steps_run else float("nan"),
+        ess=status["ess"], ess_tail=status["ess_tail"], rhat=status["rhat"],
+        acceptance=acceptance, converged=bool(status["converged"]), reason=status["reason"],
+        n_steps=int(min(s.iteration for s in samplers)), burn=int(status["burn"]),
+        thin=int(status["thin"]), n_walkers=n_walkers, n_ensembles=n_ens,
         coverage=coverage, n_train=train.n_samples,
         n_heldout=0 if held is None else held.n_samples,
         backend=None if backend is None else str(backend), run=run,
-        options={"likelihood": likelihood, "nu": nu, "discrepancy": discrepancy,
+        chains=status["draws"], tau_report=status["tau_report"],
+        options={"likelihood": lo.likelihood, "nu": lo.nu, "discrepancy": lo.discrepancy,
+                 "linear": post.linear_labels, "sampled": post.sampled_labels,
+                 "fresnel": "rg" if post.rg is not None else "eta_k",
+                 "instrument": None if fwd is None else fwd.description,
+                 "instrument_points_per_sample": 1.0 if fwd is None else fwd.points_per_sample,
+                 "moves": so.moves,
                  "priors": {k: v.to_dict() for k, v in pri.items()}, "max_steps": max_steps,
-                 "tau_factor": tau_factor, "tau_rtol": tau_rtol, "rhat_target": rhat_target,
-                 "ball": ball, "holdout": holdout, "seed": seed, "spectral": spectral},
+                 "rhat_target": co.rhat_target, "ess_target": co.ess_target,
+                 "ball": so.ball, "holdout": po.holdout, "seed": seed, "spectral": spectral},
+        **timings,
     )
-    if light is not None:
-        result.colour = result.colour_under(light, draws=colour_draws, seed=seed)
+    if po.light is not None:
+        result.colour = result.colour_under(po.light, draws=po.colour_draws, seed=seed)
     if backend is not None:
         result.store_summary()
     return result
 
 
-def _convergence(samplers, tau_prev, tau_factor, tau_rtol, rhat_target) -> dict:
-    """τ, burn-in, thinning, R-hat and the verdict of the stopping rule."""
+def _verdict(samplers, post: LogPosterior, co: ConvergenceOptions, tau_prev, seed) -> dict:
+    """τ, burn-in, thinning, completed draws, R-hat, bulk / tail ESS and the verdict."""
     n = min(s.iteration for s in samplers)
-    ndim = samplers[0].ndim
-    if n < 4:
-        return {"converged": False, "tau": np.full(ndim, np.inf), "burn": 0, "thin": 1,
-                "reason": "no steps run yet"}
-    chains = [s.get_chain() for s in samplers]
-    taus = np.array([diagnostics.autocorr_time(c) for c in chains])  # (ensembles, dims)
-    tau = np.max(taus, axis=0)
-    tau_max = float(np.max(tau))
+    d_full = len(post.labels)
+    if n < 8:
+        return {"converged": False, "tau": np.full(d_full, np.inf), "burn": 0, "thin": 1,
+                "reason": "no steps run yet", "draws": np.zeros((len(samplers), 0, d_full)),
+                "rhat": np.full(d_full, np.nan), "ess": np.zeros(d_full),
+                "ess_tail": np.zeros(d_full), "tau_report": {}}
+    chains = [s.get_chain()[:n] for s in samplers]
+    taus = np.array([diagnostics.autocorr_time(c) for c in chains])  # (ensembles, ndim)
+    tau_s = np.max(taus, axis=0)
+    tau_max = float(np.max(tau_s))
     if np.isfinite(tau_max):
         burn = min(int(np.ceil(2 * tau_max)), n // 2)
-        thin = max(1, int(0.5 * np.min(tau)))
+        thin = max(1, int(0.5 * np.min(tau_s)))
     else:
         burn, thin = n // 2, 1
+    pooled_s = diagnostics.pooled_chains(chains, burn, thin)  # (E, draws, ndim)
+    pooled = post.complete(pooled_s, np.random.default_rng([seed, 5]))  # natural, all params
+    rhat = diagnostics.rhat(pooled)
+    ess_b = diagnostics.ess(pooled)
+    ess_t = diagnostics.ess(pooled, "tail")
+    # τ of every label: the sampled coordinates' own, the amplitudes' from their draws
+    tau = np.full(d_full, np.nan)
+    nf = post.layout.n_free
+    keep = np.concatenate([post.sampled_idx, np.arange(nf, d_full)]).astype(int)
+    tau[keep] = tau_s
+    if post.linear:  # ESS = ensembles x (n - burn) x walkers / τ
+        tau[post.linear_idx] = (pooled.shape[0] * pooled.shape[1] * thin
+                                / np.maximum(ess_b[post.linear_idx], 1e-300))
     reasons = []
-    if not (np.isfinite(tau_max) and n > tau_factor * tau_max):
-        reasons.append(f"chain length {n} <= {tau_factor:g} tau (tau_max = {tau_max:.3g})")
-    if tau_prev is None or not np.all(np.isfinite(tau_prev)):
-        reasons.append("tau not yet measured twice")
-    else:
-        change = float(np.max(np.abs(tau - tau_prev) / tau))
-        if change >= tau_rtol:
-            reasons.append(f"tau changed by {100 * change:.2g} % (>= {100 * tau_rtol:g} %)")
-    if len(samplers) > 1 and not reasons:
-        r = diagnostics.rhat(diagnostics.pooled_chains(chains, burn, thin))
-        if not np.all(r < rhat_target):
-            reasons.append(f"R-hat max {np.nanmax(r):.4g} >= {rhat_target:g}")
+    if not np.all(np.isfinite(rhat)) or np.nanmax(rhat) >= co.rhat_target:
+        reasons.append(f"R-hat max {np.nanmax(rhat) if np.any(np.isfinite(rhat)) else np.nan:.4g}"
+                       f" >= {co.rhat_target:g}")
+    if np.min(ess_b) < co.ess_target:
+        reasons.append(f"bulk ESS min {np.min(ess_b):.0f} < {co.ess_target:g}")
+    if np.min(ess_t) < co.ess_target:
+        reasons.append(f"tail ESS min {np.min(ess_t):.0f} < {co.ess_target:g}")
+    change = None
+    if tau_prev is not None and np.all(np.isfinite(tau_prev[keep])) and np.all(tau_s > 0):
+        change = float(np.max(np.abs(tau_s - tau_prev[keep]) / tau_s))
+    report = {"tau_max": tau_max, "n_over_tau": n / tau_max if tau_max > 0 else None,
+              "tau_factor": co.tau_factor, "tau_change": change}
     return {"converged": not reasons, "tau": tau, "burn": burn, "thin": thin,
-            "reason": "; ".join(reasons) if reasons else "converged"}
+            "reason": "; ".join(reasons) if reasons else "converged", "draws": pooled,
+            "rhat": rhat, "ess": ess_b, "ess_tail": ess_t, "tau_report": report}

@@ -34,22 +34,29 @@ def _quantiles(draws: np.ndarray) -> np.ndarray:
 
 
 def predictive_coverage(post, draws: np.ndarray, held, rng: np.random.Generator,
-                        n_draws: int = 300, level: float = 0.90) -> dict:
+                        n_draws: int = 300, level: float = 0.90, forward=None) -> dict:
     """Fraction of held-out values inside their ``level`` posterior predictive interval.
 
     For each of ``n_draws`` posterior draws the model is evaluated at the held-out
-    samples and noise of the likelihood's total variance is added; the interval is
-    the central ``level`` quantile range of those predictions.
+    samples (through their instrument ``forward`` when given) and noise of the
+    likelihood's total variance is added; the interval is the central ``level``
+    quantile range of those predictions.  ``range`` is the central 99 % binomial
+    range of the coverage of a calibrated posterior (independent values); outside
+    it ``fits`` is False: the model does not fit the data.
     """
+    from scipy import stats
+
     idx = rng.choice(draws.shape[0], size=min(n_draws, draws.shape[0]), replace=False)
     m = held.mask
     y = held.values[m]
     sig2 = None if held.sigma is None else held.sigma[m] ** 2
+    fref2 = (post.reference_values(held, forward)[m] ** 2 if post.discrepancy
+             else np.zeros(y.size))
     preds = np.empty((idx.size, y.size))
     for r, i in enumerate(idx):
-        f = post.model_values(draws[i], held)[m]
-        sd = np.sqrt(post.total_variance(f, draws[i], sig2 if sig2 is not None
-                                         else np.zeros_like(f)))
+        f = post.model_values(draws[i], held, forward)[m]
+        sd = np.sqrt(post.total_variance(draws[i], sig2 if sig2 is not None
+                                         else np.zeros_like(f), fref2))
         if post.likelihood == "student_t":
             noise = rng.standard_t(post.nu, y.size) * sd
         else:
@@ -58,8 +65,12 @@ def predictive_coverage(post, draws: np.ndarray, held, rng: np.random.Generator,
     a = (1.0 - level) / 2
     lo, hi = np.quantile(preds, [a, 1 - a], axis=0)
     inside = (y >= lo) & (y <= hi)
-    return {"level": level, "coverage": float(np.mean(inside)), "n_values": int(y.size),
-            "n_draws": int(idx.size)}
+    cov = float(np.mean(inside))
+    k_lo, k_hi = stats.binom.ppf([0.005, 0.995], y.size, level)
+    rng99 = (float(k_lo / y.size), float(k_hi / y.size))
+    return {"level": level, "coverage": cov, "n_values": int(y.size),
+            "n_draws": int(idx.size), "range": rng99,
+            "fits": bool(rng99[0] <= cov <= rng99[1])}
 
 
 @dataclass
@@ -72,6 +83,7 @@ class Posterior:
     start: Any
     tau: np.ndarray
     ess: np.ndarray
+    ess_tail: np.ndarray
     rhat: np.ndarray
     acceptance: float
     converged: bool
@@ -91,6 +103,25 @@ class Posterior:
     run: str
     options: dict = field(default_factory=dict)
     colour: dict | None = None
+    chains: np.ndarray | None = None  # (ensembles, draws, D) natural, as diagnosed
+    tau_report: dict = field(default_factory=dict)
+
+    # ---------------------------------------------------------- verdict
+    @property
+    def fits(self) -> bool | None:
+        """Held-out coverage inside its binomial 99 % range (None without a check)."""
+        return None if not self.coverage else bool(self.coverage.get("fits", True))
+
+    @property
+    def status(self) -> str:
+        """The headline: convergence, then whether the model fits the held-out data."""
+        out = "converged" if self.converged else f"NOT CONVERGED ({self.reason})"
+        if self.fits is False:
+            c = self.coverage
+            lo, hi = c["range"]
+            out += (f"; model does not fit the data (held-out coverage "
+                    f"{100 * c['coverage']:.1f} % outside [{100 * lo:.1f}, {100 * hi:.1f}] %)")
+        return out
 
     # ------------------------------------------------------------ views
     @property
@@ -176,10 +207,14 @@ class Posterior:
             "params": self.summary,
             "tau": self._per_label(self.tau),
             "ess": self._per_label(self.ess),
+            "ess_tail": self._per_label(self.ess_tail),
             "rhat": self._per_label(self.rhat),
             "acceptance": self.acceptance,
             "converged": self.converged,
             "reason": self.reason,
+            "status": self.status,
+            "model_fits": self.fits,
+            "tau_report": self.tau_report,
             "correlation": self.correlation,
             "labels": self.labels,
             "n_steps": self.n_steps, "burn": self.burn, "thin": self.thin,
@@ -200,20 +235,30 @@ class Posterior:
 
     def report(self) -> str:
         """A readable text report."""
-        verdict = "converged" if self.converged else f"NOT CONVERGED ({self.reason})"
         lines = [
-            f"Posterior of {self.start.model_name}: {verdict}",
+            f"Posterior of {self.start.model_name}: {self.status}",
             f"  {self.n_ensembles} ensembles x {self.n_walkers} walkers x {self.n_steps} steps "
             f"(burn {self.burn}, thin {self.thin}, {self.draws.shape[0]} draws); "
             f"acceptance {self.acceptance:.2f}; {self.wall_seconds:.2f} s "
             f"({self.steps_per_second:.0f} steps/s)",
             f"  {'parameter':<18}{'mean':>12}{'sd':>11}{'q05':>12}{'q95':>12}"
-            f"{'tau':>8}{'ess':>8}{'rhat':>8}",
+            f"{'tau':>8}{'ess':>8}{'ess_t':>8}{'rhat':>8}",
         ]
+        lin = set(self.options.get("linear", []))
         for j, (lab, s) in enumerate(self.summary.items()):
-            lines.append(f"  {lab:<18}{s['mean']:>12.5g}{s['sd']:>11.3g}{s['q05']:>12.5g}"
-                         f"{s['q95']:>12.5g}{self.tau[j]:>8.1f}{self.ess[j]:>8.0f}"
-                         f"{self.rhat[j]:>8.4f}")
+            lines.append(f"  {lab:<18}{s['mean']:>12.6g}{s['sd']:>11.3g}{s['q05']:>12.6g}"
+                         f"{s['q95']:>12.6g}{self.tau[j]:>8.1f}{self.ess[j]:>8.0f}"
+                         f"{self.ess_tail[j]:>8.0f}{self.rhat[j]:>8.4f}"
+                         + ("  (exact conditional)" if lab in lin else ""))
+        tr = self.tau_report or {}
+        if tr.get("tau_max") is not None:
+            ch = tr.get("tau_change")
+            lines.append(f"  tau max {tr['tau_max']:.3g} steps, N / tau {tr.get('n_over_tau') or 0:.0f}"
+                         + ("" if ch is None else f", changed {100 * ch:.2g} % since last check"))
+        if self.options.get("instrument"):
+            lines.append(f"  instrument in the likelihood: {self.options['instrument']} "
+                         f"({self.options['instrument_points_per_sample']:.0f} model "
+                         "evaluations per sample)")
         if self.coverage:
             c = self.coverage
             lines.append(f"  predictive check: {100 * c['coverage']:.1f} % of {c['n_values']} "
@@ -228,21 +273,74 @@ class Posterior:
         return "\n".join(lines)
 
     def corner(self, path: str | Path) -> Path:
-        """A corner plot of the draws (PNG), written atomically."""
+        """A corner plot of the draws (PNG), written atomically.
+
+        Titles give the median and the 90 % interval with enough decimals to show
+        two significant digits of the sd.  The least-squares point (red) is drawn
+        where it lies within 6 sd of the posterior median (the plotted range is
+        widened to include it); farther away it is left out and the legend says
+        so, with its distance in sd.
+        """
         import matplotlib
 
         matplotlib.use("Agg")
         import corner
 
-        truths = self.start.theta.tolist() + [None] * (self.draws.shape[1] - self.start.theta.size)
-        one = self.draws.shape[1] == 1  # corner cannot overplot truths on a single panel
+        d = self.draws.shape[1]
+        ls = np.full(d, np.nan)
+        ls[:self.start.theta.size] = self.start.theta
+        med = np.median(self.draws, axis=0)
+        sd = self.draws.std(axis=0)
+        lo, hi = np.min(self.draws, axis=0), np.max(self.draws, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dist = np.abs(ls - med) / sd
+        shown = np.isfinite(dist) & (dist <= 6.0)
+        rng = [(min(lo[j], ls[j]) if shown[j] else lo[j], max(hi[j], ls[j]) if shown[j] else hi[j])
+               for j in range(d)]
+        rng = [(a, b) if b > a else (a - 0.5, b + 0.5) for a, b in rng]
+        truths = [float(ls[j]) if shown[j] else None for j in range(d)]
         fig = corner.corner(self.draws, labels=self.labels, quantiles=[0.05, 0.5, 0.95],
-                            show_titles=True, title_fmt=".3g", truths=None if one else truths,
+                            range=rng, show_titles=False,
+                            truths=None if d == 1 or not any(shown) else truths,
                             truth_color="tab:red")
-        if one:
-            fig.axes[0].axvline(truths[0], color="tab:red")
-        fig.suptitle("posterior (red: least-squares fit)", y=1.02)
+        axes = np.array(fig.axes).reshape(d, d)
+        q05, q95 = np.quantile(self.draws, [0.05, 0.95], axis=0)
+        for j in range(d):
+            dec = int(max(0, 1 - np.floor(np.log10(sd[j])))) if sd[j] > 0 else 3
+            axes[j, j].set_title(f"{self.labels[j]} = {med[j]:.{dec}f}\n"
+                                 f"90 %: [{q05[j]:.{dec}f}, {q95[j]:.{dec}f}]", fontsize=8)
+            if d == 1 and shown[j]:
+                axes[j, j].axvline(ls[j], color="tab:red")
+        far = [f"{self.labels[j]} ({dist[j]:.0f} sd)" for j in range(min(d, self.start.theta.size))
+               if not shown[j]]
+        note = "red: least-squares fit" + (f"; outside the plotted range: {', '.join(far)}"
+                                           if far else "")
+        fig.suptitle(f"posterior ({note})", y=1.02)
         return save_figure(fig, path, dpi=90, bbox_inches="tight")
+
+    def to_inference_data(self):
+        """An arviz ``InferenceData``: posterior (ensembles as chains), sample_stats,
+        observed_data; ``.to_netcdf(path)`` writes it.  Needs ``arviz``."""
+        try:
+            import arviz as az
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            from ...errors import BRDFError
+
+            class _Missing(BRDFError, ImportError):
+                pass
+
+            raise _Missing("to_inference_data needs arviz: pip install arviz") from exc
+        ch = self.chains if self.chains is not None else self.draws[None]
+        names = [lab.replace(".", "_") for lab in self.labels]
+        posterior = {n: ch[:, :, j] for j, n in enumerate(names)}
+        d = self.post.data
+        obs = {"values": np.asarray(d.values), "sigma": np.asarray(d.sigma)
+               if d.sigma is not None else np.zeros_like(np.asarray(d.values))}
+        stats = {"rhat": np.broadcast_to(np.nanmax(self.rhat), ch.shape[:2]).copy()}
+        idata = az.from_dict(posterior=posterior, observed_data=obs, sample_stats=stats,
+                             attrs={"model": self.start.model_name, "status": self.status,
+                                    "labels": ",".join(self.labels)})
+        return idata
 
     def store_summary(self) -> None:
         """Write the JSON summary into the run group of the chain file."""
