@@ -126,6 +126,7 @@ def test_prior_overrides_and_errors():
 
 
 # ------------------------------------------------------------------- sampling
+@pytest.mark.slow
 def test_well_posed_problem_converges_with_rhat_below_1_01():
     d = _data(GLOSSY, 300, 0.03, 7)
     post = sample(GLOSSY, d, fixed=GLOSSY_FIXED, max_steps=4000, progress=False, seed=1)
@@ -159,6 +160,7 @@ def test_a_short_budget_is_reported_as_not_converged():
     assert post.to_dict()["converged"] is False
 
 
+@pytest.mark.slow
 def test_stiff_posterior_converges_or_says_it_did_not():
     """Very low noise and a strongly correlated specular amplitude and roughness."""
     model = M.create("ggx", alpha=0.05, fresnel="schlick", f0=0.3)
@@ -173,6 +175,7 @@ def test_stiff_posterior_converges_or_says_it_did_not():
     assert np.isfinite(corr)
 
 
+@pytest.mark.slow
 def test_predictive_check_covers_held_out_samples():
     d = _data(GLOSSY, 600, 0.05, 11)
     post = sample(GLOSSY, d, fixed=GLOSSY_FIXED, max_steps=1500, progress=False, holdout=0.25)
@@ -182,6 +185,7 @@ def test_predictive_check_covers_held_out_samples():
     assert 0.9 - 3.3 * np.sqrt(0.09 / 150) <= c["coverage"] <= 1.0
 
 
+@pytest.mark.slow
 def test_student_t_is_robust_to_outliers():
     d = _data(GLOSSY, 300, 0.03, 12)
     y = d["values"].copy()
@@ -214,6 +218,7 @@ def test_colour_interval_against_colour_science():
 
 
 # --------------------------------------------------------------- persistence
+@pytest.mark.slow
 def test_resumed_run_continues_the_same_chain(tmp_path):
     d = _data(GLOSSY, 150, 0.05, 14)
     kw = dict(fixed=GLOSSY_FIXED, progress=False, check_every=50, ess_target=1e9, seed=5,

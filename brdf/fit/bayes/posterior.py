@@ -41,8 +41,10 @@ def predictive_coverage(post, draws: np.ndarray, held, rng: np.random.Generator,
     samples (through their instrument ``forward`` when given) and noise of the
     likelihood's total variance is added; the interval is the central ``level``
     quantile range of those predictions.  ``range`` is the central 99 % binomial
-    range of the coverage of a calibrated posterior (independent values); outside
-    it ``fits`` is False: the model does not fit the data.
+    range of the coverage of a calibrated posterior, counted in held-out *samples*
+    (the bands of one sample share its geometry, its pointing jitter and its model
+    error, so they are not independent trials); outside it ``fits`` is False: the
+    model does not fit the data.
     """
     from scipy import stats
 
@@ -66,8 +68,9 @@ def predictive_coverage(post, draws: np.ndarray, held, rng: np.random.Generator,
     lo, hi = np.quantile(preds, [a, 1 - a], axis=0)
     inside = (y >= lo) & (y <= hi)
     cov = float(np.mean(inside))
-    k_lo, k_hi = stats.binom.ppf([0.005, 0.995], y.size, level)
-    rng99 = (float(k_lo / y.size), float(k_hi / y.size))
+    n_ind = int(held.n_samples)
+    k_lo, k_hi = stats.binom.ppf([0.005, 0.995], n_ind, level)
+    rng99 = (float(k_lo / n_ind), float(k_hi / n_ind))
     return {"level": level, "coverage": cov, "n_values": int(y.size),
             "n_draws": int(idx.size), "range": rng99,
             "fits": bool(rng99[0] <= cov <= rng99[1])}
@@ -253,7 +256,8 @@ class Posterior:
         tr = self.tau_report or {}
         if tr.get("tau_max") is not None:
             ch = tr.get("tau_change")
-            lines.append(f"  tau max {tr['tau_max']:.3g} steps, N / tau {tr.get('n_over_tau') or 0:.0f}"
+            lines.append(f"  tau max {tr['tau_max']:.3g} steps, N / tau "
+                         f"{tr.get('n_over_tau') or 0:.0f}"
                          + ("" if ch is None else f", changed {100 * ch:.2g} % since last check"))
         if self.options.get("instrument"):
             lines.append(f"  instrument in the likelihood: {self.options['instrument']} "
