@@ -4,8 +4,10 @@ Bayesian estimation with emcee (:func:`brdf.fit.sample`): prints one summary lin
 (or the full report with ``--report``, or one JSON object with ``--json``: per-parameter
 mean, sd, q05, q50, q95, and tau, ess, rhat, acceptance, converged, wall_seconds; with
 ``--light`` a ``colour`` entry).  ``-o`` keeps the chains in an HDF5 file (emcee's
-layout, one group per run and ensemble); running again with the same file and
-``--run`` resumes.
+layout, one group per run and ensemble); running a finished run again with the same
+file, ``--run`` and arguments returns the stored result unchanged; ``--more-steps N``
+continues it.  The summary line carries the verdict, and "model does not fit the
+data" when the held-out check says so.
 """
 
 from __future__ import annotations
@@ -19,10 +21,7 @@ HELP = "sample the posterior of a model's parameters with emcee (converged, or s
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("data", metavar="DATA", help="measurement dataset or store table")
-    parser.add_argument("--model", required=True, metavar="NAME",
-                        help="model name or a sum such as lambert+ggx")
-    parser.add_argument("--fix", action="append", metavar="NAME=VALUE",
-                        help="hold a parameter fixed (repeatable)")
+    add_model_arguments(parser)
     parser.add_argument("--walkers", type=int, default=32, help="walkers per ensemble (32)")
     parser.add_argument("--ensembles", type=int, default=4,
                         help="independent ensembles for R-hat (4)")
@@ -37,6 +36,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", metavar="FILE", help="HDF5 file of the chains")
     parser.add_argument("--run", default="default", help="run (group) name in the chain file")
     parser.add_argument("--no-resume", action="store_true", help="start the run afresh")
+    parser.add_argument("--more-steps", type=int, default=0, metavar="N",
+                        help="continue a stored run for N more steps per ensemble")
+    parser.add_argument("--moves", choices=("de", "stretch"), default="de",
+                        help="emcee moves: differential evolution (de) or stretch")
+    parser.add_argument("--ess-target", type=float, default=400.0,
+                        help="bulk and tail ESS every parameter must reach (400)")
+    parser.add_argument("--no-instrument", action="store_true",
+                        help="ignore the dataset's declared apertures in the likelihood")
     parser.add_argument("--corner", metavar="PNG", help="write a corner plot")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--report", action="store_true", help="print the full report")
@@ -44,16 +51,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_quiet_flag(parser)
 
 
-def run(args: argparse.Namespace) -> int:
-    from ..fit.bayes import sample
+def add_model_arguments(parser: argparse.ArgumentParser) -> None:
+    """The model arguments (one place, for the shared material spec to replace)."""
+    parser.add_argument("--model", required=True, metavar="NAME",
+                        help="model name or a sum such as lambert+ggx")
+    parser.add_argument("--fix", action="append", metavar="NAME=VALUE",
+                        help="hold a parameter fixed (repeatable)")
+
+
+def model_of(args: argparse.Namespace) -> tuple:
+    """``(model_or_name, fixed)`` from the parsed model arguments."""
     from .fit import _pairs
 
+    return args.model, _pairs(args.fix, "--fix") or None
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..fit.bayes import sample
+
+    model, fixed = model_of(args)
     post = sample(
-        args.model, args.data, fixed=_pairs(args.fix, "--fix") or None,
+        model, args.data, fixed=fixed,
         n_walkers=args.walkers, n_ensembles=args.ensembles, max_steps=args.max_steps,
         likelihood=args.likelihood, nu=args.nu, discrepancy=args.discrepancy,
         spectral=args.spectral, light=args.light, backend=args.output, run=args.run,
-        resume=not args.no_resume, seed=args.seed, progress=not (args.quiet or args.json),
+        resume=not args.no_resume, more_steps=args.more_steps, moves=args.moves,
+        ess_target=args.ess_target, instrument=not args.no_instrument,
+        seed=args.seed, progress=not (args.quiet or args.json),
     )
     if args.corner:
         post.corner(args.corner)
@@ -62,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         print(post.report())
         return 0
     parts = ", ".join(f"{k} {v['mean']:.4g} ± {v['sd']:.2g}" for k, v in d["params"].items())
-    verdict = "converged" if post.converged else f"NOT CONVERGED ({post.reason})"
+    verdict = post.status
     rhat = max((r for r in d["rhat"].values() if r is not None), default=float("nan"))
     summary = (f"{d['model']}: {parts}; {verdict}; R-hat max {rhat:.4f}, "
                f"{post.wall_seconds:.1f} s ({post.steps_per_second:.0f} steps/s)")

@@ -103,33 +103,42 @@ def step_fit(ctx) -> dict:
 
 
 def step_estimate(ctx, max_steps: int = 5000) -> dict:
-    """emcee posterior of the specular lobe and a model-discrepancy term.
+    """emcee posterior of the full model: 16 per-band albedos, alpha, f0 and a discrepancy.
 
-    The diffuse albedo is held at its least-squares spectrum (16 bands): the
-    posterior is that of (alpha, f0, discrepancy) given it, which converges in
-    seconds where the full 19-dimensional one needs minutes.  The discrepancy
-    term absorbs the candidate's model error (Schlick for the exact dielectric
-    factor, the instrument's finite apertures), so the credible intervals are
-    honest about it.
+    The 19-dimensional posterior converges because the sampler walks only alpha and
+    the discrepancy term: the 16 albedos and Schlick's f0 enter f_r linearly and are
+    integrated out exactly, then drawn from their Gaussian conditional for every
+    stored draw (:mod:`brdf.fit.bayes.marginal`).  The instrument's apertures are in
+    the forward model (:mod:`brdf.fit.bayes.forward`); the discrepancy term absorbs
+    the candidate's remaining model error (Schlick for the exact dielectric factor),
+    so the credible intervals are honest about it.
     """
     from ..fit import sample
 
     ds = ctx.objects["campaign"]
     fitted = ctx.objects["fit"]
-    albedo = np.asarray(fitted.params["lambert.albedo"])
-    post = sample(fitted.model, ds, fixed={"lambert.albedo": albedo},
-                  spectral=["lambert.albedo"], discrepancy=True, max_steps=max_steps,
-                  n_ensembles=2,
-                  light="D65", backend=ctx.out / "chains.h5", run="demo", resume=False,
-                  seed=ctx.seed, progress=not ctx.quiet)
+    post = sample(fitted.model, ds, start=None, spectral=["lambert.albedo"], discrepancy=True,
+                  max_steps=max_steps, n_ensembles=2, light="D65",
+                  backend=ctx.out / "chains.h5", run="demo", resume=False, seed=ctx.seed,
+                  progress=not ctx.quiet)
     ctx.objects["posterior"] = post
     post.corner(ctx.out / "corner.png")
     s = post.summary
-    return {"converged": post.converged, "reason": post.reason, "params": s,
+    truth = truth_model().components[0].values["albedo"]
+    ref = np.interp(BANDS, truth.wavelengths, truth.values)
+    alb = [s[f"lambert.albedo[{w:g}nm]"] for w in BANDS]
+    return {"converged": post.converged, "reason": post.reason, "status": post.status,
+            "params": s, "n_params": len(post.labels), "sampled": post.options["sampled"],
+            "integrated_out": post.options["linear"],
             "truth_in_90": {"ggx.alpha": bool(s["ggx.alpha"]["q05"] <= 0.12
-                                              <= s["ggx.alpha"]["q95"])},
+                                              <= s["ggx.alpha"]["q95"]),
+                            "lambert.albedo": int(sum(a["q05"] <= r <= a["q95"]
+                                                      for a, r in zip(alb, ref, strict=True)))},
             "rhat_max": float(np.nanmax(post.rhat)), "ess_min": float(np.min(post.ess)),
+            "ess_tail_min": float(np.min(post.ess_tail)),
+            "tau": {lab: float(t) for lab, t in zip(post.labels, post.tau, strict=True)},
             "steps_per_second": post.steps_per_second, "wall_seconds": post.wall_seconds,
+            "instrument": post.options["instrument"],
             "predictive_check": post.coverage, "colour": post.colour,
             "chains": str(ctx.out / "chains.h5"), "corner_png": str(ctx.out / "corner.png")}
 

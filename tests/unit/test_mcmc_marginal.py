@@ -9,7 +9,7 @@ import pytest
 from scipy import integrate, stats
 
 import brdf.models as M
-from brdf.errors import BRDFTypeError
+from brdf.errors import BRDFTypeError, BRDFWarning
 from brdf.fit import sample
 from brdf.fit.bayes import fresnel_rg
 from brdf.fit.bayes.forward import from_data, instrument_values
@@ -172,7 +172,7 @@ def test_demo_sized_posterior_converges_with_per_band_albedo():
     assert len(post.labels) == 19
     assert post.options["sampled"] == ["ggx.alpha", "discrepancy"]
     s = [post.summary[lab] for lab in post.labels[:16]]
-    assert all(p["q05"] - 3 * p["sd"] <= a <= p["q95"] + 3 * p["sd"] for p, a in zip(s, alb))
+    assert all(p["q05"] - 3 * p["sd"] <= a <= p["q95"] + 3 * p["sd"] for p, a in zip(s, alb, strict=True))
 
 
 # --------------------------------------------------------------- instrument
@@ -241,3 +241,28 @@ def test_option_groups_and_unknown_options():
         sample(model, d, n_walker=8)
     with pytest.raises(BRDFTypeError, match="SamplerOptions"):
         sample(model, d, sampler={"n_walkers": 8})
+
+
+@pytest.mark.slow
+def test_cli_sample_is_idempotent_and_reports_the_instrument(tmp_path, capsys):
+    import json
+
+    from brdf import measure
+    from brdf.cli import main
+    from brdf.measure import Instrument, plans
+
+    model = M.create("ggx", alpha=0.2, eta=1.7, k=2.2)
+    plan = plans.grid(np.deg2rad([20.0, 40.0]), np.deg2rad(np.arange(0.0, 71.0, 10.0)),
+                      np.deg2rad([0.0, 90.0, 180.0]))
+    with pytest.warns(BRDFWarning, match="outside the goniometer's limits"):
+        ds = measure.simulate(model, plan, Instrument(wavelengths=None), seed=3)
+    path = ds.save(tmp_path / "d.h5")
+    argv = ["sample", str(path), "--model", "ggx", "--fix", "eta=1.7", "--fix", "k=2.2",
+            "-o", str(tmp_path / "c.h5"), "--max-steps", "1000", "--json"]
+    assert main(argv) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert first["options"]["instrument"].startswith("apertures")
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out) == first
+    assert main(argv[:-1] + ["--more-steps", "50", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n_steps"] >= first["n_steps"] + 50
