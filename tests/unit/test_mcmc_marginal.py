@@ -172,7 +172,8 @@ def test_demo_sized_posterior_converges_with_per_band_albedo():
     assert len(post.labels) == 19
     assert post.options["sampled"] == ["ggx.alpha", "discrepancy"]
     s = [post.summary[lab] for lab in post.labels[:16]]
-    assert all(p["q05"] - 3 * p["sd"] <= a <= p["q95"] + 3 * p["sd"] for p, a in zip(s, alb, strict=True))
+    assert all(p["q05"] - 3 * p["sd"] <= a <= p["q95"] + 3 * p["sd"]
+               for p, a in zip(s, alb, strict=True))
 
 
 # --------------------------------------------------------------- instrument
