@@ -1,21 +1,28 @@
 """Measurement 5: MCMC steps per second and time to a target effective sample size.
 
-``brdf.fit.bayes.sample`` (emcee ensembles started at the least-squares optimum)
-on a GGX conductor (alpha, eta, k) data set of 300 noisy samples
-(:func:`brdf.fit.synthetic.lobe_plan`, 3 % + 2e-3 sr^-1 noise), 32 walkers per
-ensemble, up to 5000 steps per ensemble (1000 with ``quick``).  A step is one
-move of one 32-walker ensemble, as in ``Posterior.steps_per_second``.
+``brdf.fit.bayes.sample`` (emcee ensembles started at the least-squares optimum,
+differential-evolution moves, a conductor's Fresnel sampled as Gulbrandsen's
+(r, g), log-roughness) on a GGX conductor (alpha, eta, k all free) data set of
+300 noisy samples (:func:`brdf.fit.synthetic.lobe_plan`, 3 % + 2e-3 sr^-1 noise),
+32 walkers per ensemble, 4 ensembles, one numba thread.
 
-Peer, same run: emcee's ``EnsembleSampler`` (32 walkers, ``vectorize=False``:
-one log-probability call per walker, as a user would write it) with a
-plain-numpy Gaussian log-likelihood of the textbook GGX conductor
-(:func:`brdf.bench.models.numpy_ggx_conductor`) and flat priors.
+Figures, all from this one run:
 
-Time to the target ESS (min over parameters, pooled, after burn-in and
-thinning) is estimated from the run: wall seconds x target / ESS (ESS grows
-linearly with the chain length once past burn-in).
+- steps/s: one step is one move of one 32-walker ensemble
+  (``Posterior.steps_per_second``), over a fixed budget (the convergence checks
+  are not counted);
+- time to ESS 1000: wall seconds until the verdict holds with
+  ``ess_target=1000`` (bulk *and* tail ESS of every parameter >= 1000, R-hat <
+  1.01), the convergence checks included;
+- peers: plain emcee + a numpy GGX likelihood (``vectorize=False``, flat priors,
+  the stretch move, as a user would write it) and the *same posterior* sampled
+  as before issue 16 (eta, k coordinates, stretch move); their time to ESS 1000
+  is extrapolated from a fixed budget (wall x 1000 / ESS_min);
+- the demo-sized posterior (16 per-band albedos + alpha + f0 of lambert + ggx)
+  with the linear amplitudes integrated out vs walked by emcee (same posterior,
+  without the marginalisation), each on a fixed budget.
 
-Target (issue 10): >= 1000 steps/s.
+Targets (issue 16): >= 1000 steps/s; time to ESS 1000 <= 15 s.
 """
 
 from __future__ import annotations
@@ -55,9 +62,11 @@ def numpy_log_prob(theta, data) -> float:
     return -0.5 * float(r @ r)
 
 
-def _peer(data, n_steps: int, seed: int = 0) -> float:
-    """Steps/s of plain emcee + numpy, started in a small ball at the truth."""
+def _peer(data, n_steps: int, seed: int = 0) -> dict:
+    """Plain emcee + numpy, started in a small ball at the truth: steps/s and ESS."""
     import emcee
+
+    from ..fit.bayes import diagnostics
 
     rng = np.random.default_rng(seed)
     p0 = np.array(list(TRUE.values())) * (1 + 1e-3 * rng.standard_normal((32, 3)))
@@ -65,7 +74,13 @@ def _peer(data, n_steps: int, seed: int = 0) -> float:
     s.random_state = np.random.RandomState(seed).get_state()
     t0 = time.perf_counter()
     s.run_mcmc(p0, n_steps, progress=False)
-    return n_steps / (time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    chain = s.get_chain()
+    burn = n_steps // 4
+    tau = diagnostics.autocorr_time(chain[burn:])
+    ess = float(np.min((n_steps - burn) * 32 / tau))
+    return {"steps_per_second": n_steps / wall, "wall_seconds": wall, "ess_min": ess,
+            "tau": tau.tolist(), "seconds_to_target_ess": wall * TARGET_ESS / ess}
 
 
 def _emcee_overhead(n_steps: int, seed: int = 0) -> float:
@@ -80,71 +95,116 @@ def _emcee_overhead(n_steps: int, seed: int = 0) -> float:
     return n_steps / (time.perf_counter() - t0)
 
 
+def _run_record(post, wall=None) -> dict:
+    ess = np.minimum(post.ess, post.ess_tail)
+    ess_min = float(np.min(ess))
+    wall = post.wall_seconds if wall is None else wall
+    return {"steps_per_second": float(post.steps_per_second), "wall_seconds": float(wall),
+            "fit_seconds": float(post.fit_seconds), "n_steps": int(post.n_steps),
+            "ess_min": ess_min, "ess_min_parameter": str(post.labels[int(np.argmin(ess))]),
+            "tau": [float(x) for x in post.tau], "labels": [str(x) for x in post.labels],
+            "converged": bool(post.converged), "reason": post.reason,
+            "acceptance": float(post.acceptance),
+            "seconds_to_target_ess": float(wall * TARGET_ESS / ess_min) if ess_min > 0 else None}
+
+
+def demo_dataset(n: int = 150, seed: int = 8) -> dict:
+    """lambert (16 per-band albedos) + ggx (Schlick) data: the demo's posterior, 19 dims."""
+    from .. import models
+    from ..fit.synthetic import lobe_plan, noisy
+
+    wl = np.linspace(400.0, 700.0, 16)
+    alb = 0.2 + 0.5 * (wl - 400.0) / 300.0
+    true = (models.create("lambert", albedo={"wavelengths": wl.tolist(), "values": alb.tolist()})
+            + models.create("ggx", alpha=0.12, fresnel="schlick", f0=0.04))
+    wi, wo = lobe_plan(n, 0.12, seed=seed)
+    y, s = noisy(np.asarray(true.eval(wi, wo, wavelength=wl)), seed + 1, relative=0.02,
+                 floor=2e-3)
+    return {"wi": wi, "wo": wo, "values": y, "sigma": s, "wavelengths": wl, "model": true}
+
+
 def measure(quick: bool = False, progress: bool = False) -> dict:
     """Run measurement 5 and return its record (:mod:`brdf.bench._schema`)."""
+    from .._threads import numba_threads
     from ..fit.bayes import sample
 
     data = dataset()
-    max_steps = 1000 if quick else 5000
-    n_ens = 2 if quick else 4
-    repeat = 2 if quick else 3
+    repeat = 1 if quick else 3
+    budget = 300 if quick else 1000
     peer_steps = 200 if quick else 1000
-    runs, peer = [], []
-    for i in range(repeat):  # interleaved: ours, peer, ours, peer ...
-        post = sample("ggx", data, n_walkers=32, n_ensembles=n_ens, max_steps=max_steps,
-                      progress=False, seed=i)
-        ess_min = float(np.nanmin(post.ess))
-        runs.append({"steps_per_second": float(post.steps_per_second),
-                     "wall_seconds": float(post.wall_seconds),
-                     "fit_seconds": float(post.fit_seconds), "n_steps": int(post.n_steps),
-                     "ess_min": ess_min, "ess": [float(x) for x in post.ess],
-                     "ess_min_parameter": str(post.labels[int(np.nanargmin(post.ess))]),
-                     "tau": [float(x) for x in post.tau], "labels": [str(x) for x in post.labels],
-                     "converged": bool(post.converged), "reason": post.reason,
-                     "acceptance": float(post.acceptance),
-                     "seconds_to_target_ess": float(post.wall_seconds * TARGET_ESS / ess_min)
-                     if ess_min > 0 else None})
-        peer.append(_peer(data, peer_steps, seed=i))
+    runs, rate, peer, old = [], [], [], []
+    with numba_threads(1):
+        sample("ggx", data, max_steps=20, n_ensembles=1, progress=False)  # compile, cache
+        for i in range(repeat):  # interleaved: ours, peers, ours, peers ...
+            t0 = time.perf_counter()
+            post = sample("ggx", data, ess_target=TARGET_ESS, max_steps=5000, progress=False,
+                          seed=i, threads=1)
+            runs.append(_run_record(post, wall=time.perf_counter() - t0 - post.fit_seconds))
+            fixed = sample("ggx", data, ess_target=1e12, max_steps=budget, check_every=budget,
+                           n_ensembles=1, progress=False, seed=i, threads=1)
+            rate.append(float(fixed.steps_per_second))
+            peer.append(_peer(data, peer_steps, seed=i))
+            was = sample("ggx", data, ess_target=1e12, max_steps=budget,
+                         check_every=budget, fresnel="eta_k", moves="stretch",
+                         progress=False, seed=i, threads=1)
+            old.append(_run_record(was))
+        demo = demo_dataset()
+        model = demo.pop("model")
+        marg = sample(model, demo, spectral=["lambert.albedo"], ess_target=TARGET_ESS,
+                      max_steps=budget * 2, progress=False, threads=1)
+        walked = sample(model, demo, spectral=["lambert.albedo"], ess_target=1e12, linear=False,
+                        max_steps=budget, check_every=budget, progress=False, threads=1)
     overhead = float(np.median([_emcee_overhead(500 if quick else 2000, i) for i in range(3)]))
-    sps = float(np.median([r["steps_per_second"] for r in runs]))
-    peer_sps = float(np.median(peer))
-    t_ess = float(np.median([r["seconds_to_target_ess"] for r in runs
-                             if r["seconds_to_target_ess"] is not None]))
-    ratio = peer_sps / sps  # ours / peer in time per step
-    notes = [f"{repeat} runs of {n_ens} ensembles x {max_steps} steps (32 walkers); medians; "
-             f"peer: {peer_steps} steps per run",
-             f"time to ESS {TARGET_ESS:g} estimated as wall x {TARGET_ESS:g} / ESS_min of each run"]
+    sps = float(np.median(rate))
+    t_ess = float(np.median([r["wall_seconds"] if r["converged"] else np.inf for r in runs]))
+    peer_sps = float(np.median([p["steps_per_second"] for p in peer]))
+    peer_t = float(np.median([p["seconds_to_target_ess"] for p in peer]))
+    old_t = float(np.median([r["seconds_to_target_ess"] or np.inf for r in old]))
+    demo_rec = {"marginalised": _run_record(marg), "walked": _run_record(walked)}
+    ratio = t_ess / peer_t if peer_t > 0 else None
+    notes = [f"{repeat} runs of 4 ensembles x 32 walkers until bulk and tail ESS >= "
+             f"{TARGET_ESS:g} and R-hat < 1.01 (at most 5000 steps); steps/s over a fixed "
+             f"{budget}-step budget of one ensemble; one numba thread; medians",
+             f"emcee alone (a log-probability costing nothing) runs {overhead:.0f} steps/s on "
+             f"this machine now: the ceiling of any emcee-based sampler here"]
     if sps < 1000:
-        notes.append(f"target missed: {sps:.0f} steps/s is {100 * (1 - sps / 1000):.0f} % short "
-                     f"of 1000; emcee alone (a log-probability costing nothing) runs "
-                     f"{overhead:.0f} steps/s here, so the sampler's own moves take "
-                     f"{100 * sps / overhead:.0f} % of each step")
-    slow = [r["ess_min_parameter"] for r in runs]
-    worst_tau = max(max(r["tau"]) for r in runs)
-    notes.append(f"slowest-mixing parameter: {', '.join(dict.fromkeys(slow))} (tau up to "
-                 f"{worst_tau:.0f} steps); chains of {max_steps} steps are "
-                 + ("shorter than the 50 tau the stopping rule asks for (tau and ESS of such "
-                    "chains are rough, usually optimistic)" if max_steps < 50 * worst_tau else
-                    "longer than 50 tau")
-                 + "; the time to the target ESS is set by how well the data pin that parameter "
-                 "down, not by the step rate")
+        notes.append(f"steps/s target missed: {sps:.0f} steps/s; our likelihood and moves "
+                     f"take {100 * (1 - sps / overhead):.0f} % of each step, emcee the rest")
+    notes.append(f"same posterior before issue 16 ((eta, k) coordinates, stretch move): time "
+                 f"to ESS {TARGET_ESS:g} ~{old_t:.3g} s (extrapolated from "
+                 f"{old[0]['n_steps']} steps x 4 ensembles)")
+    notes.append(
+        f"demo-sized posterior (19 parameters): amplitudes integrated out "
+        f"{'converged' if marg.converged else 'NOT converged'} in "
+        f"{demo_rec['marginalised']['wall_seconds']:.3g} s (ESS min "
+        f"{demo_rec['marginalised']['ess_min']:.0f}); all walked by emcee: ESS min "
+        f"{demo_rec['walked']['ess_min']:.0f} after {budget} steps "
+        f"({demo_rec['walked']['wall_seconds']:.3g} s), time to ESS {TARGET_ESS:g} "
+        f"~{demo_rec['walked']['seconds_to_target_ess'] or float('inf'):.3g} s")
     conv = sum(r["converged"] for r in runs)
-    head = (f"{sps:.0f} steps/s (32 walkers, GGX, {n_ens} x {max_steps} steps) vs plain "
-            f"emcee+numpy {peer_sps:.0f} steps/s; ESS {TARGET_ESS:g} in ~{t_ess:.2g} s; "
-            f"{conv}/{repeat} runs converged")
+    head = (f"time to ESS {TARGET_ESS:g} {t_ess:.3g} s (plain emcee+numpy ~{peer_t:.3g} s, "
+            f"before ~{old_t:.3g} s); {sps:.0f} steps/s (32 walkers, GGX) vs plain "
+            f"emcee+numpy {peer_sps:.0f}; {conv}/{repeat} runs converged")
     return make_entry(
         "mcmc", "MCMC steps/s (32 walkers, GGX) and time to a target ESS",
-        ratio=ratio, ratio_definition="time per step: brdf.fit.bayes.sample / plain emcee with "
-        "a numpy log-likelihood (= peer steps/s / our steps/s)",
-        peer="emcee EnsembleSampler + numpy GGX likelihood", peer_status="present",
-        target=">= 1000 steps/s", met=sps >= 1000, headline=head,
+        ratio=ratio, ratio_definition="time to ESS 1000: brdf.fit.bayes.sample / plain emcee "
+        "with a numpy log-likelihood",
+        peer="emcee EnsembleSampler + numpy GGX likelihood; the same posterior without "
+        "issue 16's coordinates and moves; the demo posterior without the marginalisation",
+        peer_status="present",
+        target=">= 1000 steps/s and time to ESS 1000 <= 15 s",
+        met=bool(sps >= 1000 and t_ess <= 15.0), headline=head,
         figures={"steps_per_second": sps, "emcee_overhead_steps_per_second": overhead,
-                 "peer_steps_per_second": peer_sps,
+                 "peer_steps_per_second": peer_sps, "peer_seconds_to_target_ess": peer_t,
+                 "before_seconds_to_target_ess": old_t,
                  "seconds_to_target_ess": t_ess, "target_ess": TARGET_ESS, "runs": runs,
-                 "peer_runs": peer, "n_samples": len(data["values"])},
-        plot={"title": "posterior: seconds per step vs 1/ESS (error of a mean ~ 1/sqrt(ESS))",
-              "x_label": "wall seconds of the run", "y_label": "1 / ESS_min",
-              "series": [series("brdf.fit.bayes.sample", [r["wall_seconds"] for r in runs],
-                                [1.0 / r["ess_min"] if r["ess_min"] > 0 else 0 for r in runs],
+                 "peer_runs": peer, "before_runs": old, "demo_posterior": demo_rec,
+                 "n_samples": len(data["values"])},
+        plot={"title": "time to ESS 1000 (s)", "x_label": "run", "y_label": "seconds",
+              "series": [series("brdf.fit.bayes.sample", list(range(repeat)),
+                                [r["wall_seconds"] for r in runs],
+                                [f"seed {i}" for i in range(repeat)]),
+                         series("plain emcee + numpy", list(range(repeat)),
+                                [p["seconds_to_target_ess"] for p in peer],
                                 [f"seed {i}" for i in range(repeat)])]},
         notes=notes)

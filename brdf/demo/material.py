@@ -118,11 +118,12 @@ def step_estimate(ctx, max_steps: int = 5000) -> dict:
     ds = ctx.objects["campaign"]
     fitted = ctx.objects["fit"]
     post = sample(fitted.model, ds, start=None, spectral=["lambert.albedo"], discrepancy=True,
-                  max_steps=max_steps, n_ensembles=2, light="D65",
+                  max_steps=max_steps, n_ensembles=2, check_every=100, light="D65",
                   backend=ctx.out / "chains.h5", run="demo", resume=False, seed=ctx.seed,
                   progress=not ctx.quiet)
     ctx.objects["posterior"] = post
-    post.corner(ctx.out / "corner.png")
+    post.corner(ctx.out / "corner.png", labels=["ggx.alpha", "ggx.f0", "discrepancy",
+                                                "lambert.albedo[500nm]", "lambert.albedo[640nm]"])
     s = post.summary
     truth = truth_model().components[0].values["albedo"]
     ref = np.interp(BANDS, truth.wavelengths, truth.values)

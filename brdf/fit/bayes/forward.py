@@ -19,8 +19,14 @@ What is not
     the random arm jitter (its effect is in each sample's sigma) and systematic
     offsets or sample tilt, which a calibration would have to find.
 
-Cost: ``points_per_sample`` model evaluations per sample (64 for the default
-STARR-like 8 x 8 cones): :func:`brdf.fit.sample` reports it.
+Cost: ``points_per_sample`` model evaluations per sample: 64 for the default
+STARR-like 8 x 8 cones with ``rule="full"`` (the simulator's own tensor rule), 17
+with ``rule="separable"``: ``Σ_j w_j f(wi_j, wo) + Σ_k w_k f(wi, wo_k) - f(wi, wo)``
+(cosine ratios included), which equals the tensor rule up to the cross terms of
+fourth order in the cone half-angles (the mixed second-order term vanishes on the
+symmetric rings).  :func:`brdf.fit.sample` uses the separable rule when it agrees
+with the full one to 1 % of every sample's sigma at the least-squares model (it
+reports the largest deviation) and the full rule otherwise.
 
 Least squares can use the same forward model: :func:`instrument_values` evaluates
 any model at a dataset's samples as its instrument measured them.
@@ -83,7 +89,7 @@ class InstrumentForward:
         """The model as measured: (N,) broadband or (N, L) at ``wavelengths``."""
         use_bands = bands and self.band_matrix is not None and wavelengths is not None
         wl = self.nodes if use_bands else wavelengths
-        up = self.weight > 0
+        up = self.weight != 0
         f = np.asarray(model.eval(self.wi[up], self.wo[up], wavelength=wl), float)
         full = np.zeros((self.wi.shape[0],) + f.shape[1:])
         full[up] = f
@@ -115,7 +121,7 @@ def _instrument_of(record: dict):
     return Instrument(**kw, arm_jitter=0.0, sample_jitter=0.0)
 
 
-def from_data(fd, instrument=None) -> InstrumentForward | None:
+def from_data(fd, instrument=None, rule: str = "full") -> InstrumentForward | None:
     """The forward model of a dataset's declared instrument (None when it declares none).
 
     Parameters
@@ -125,7 +131,11 @@ def from_data(fd, instrument=None) -> InstrumentForward | None:
         is read unless ``instrument`` is given.
     instrument : Instrument, optional
         Use this instrument instead of the declared one.
+    rule : {"full", "separable"}
+        The aperture quadrature (module docstring).
     """
+    if rule not in ("full", "separable"):
+        raise BRDFValueError(f"rule must be 'full' or 'separable'; got {rule!r}")
     if instrument is None:
         record = (getattr(fd, "provenance", None) or {}).get("instrument")
         if not isinstance(record, dict):
@@ -140,27 +150,41 @@ def from_data(fd, instrument=None) -> InstrumentForward | None:
     n = wi0.shape[0]
     if j * k == 1:
         pts_i, pts_o, w = wi0, wo0, np.ones(n)
+        per = 1
     else:
         rng = np.random.default_rng(0)
         g = instrument.cones(wi0, wo0, rng, rng)
         J, K = g.wi.shape[1], g.wo.shape[1]
-        pts_i = np.broadcast_to(g.wi[:, :, None, :], (n, J, K, 3)).reshape(-1, 3)
-        pts_o = np.broadcast_to(g.wo[:, None, :, :], (n, J, K, 3)).reshape(-1, 3)
-        cos0 = wi0[:, 2] * wo0[:, 2]
-        cz_i = np.maximum(g.wi[..., 2], 0.0)[:, :, None]
-        cz_o = np.maximum(g.wo[..., 2], 0.0)[:, None, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = ((g.w_i[:, None] * g.w_o[None, :])[None] * (cz_i * cz_o)
-                 / cos0[:, None, None]).reshape(-1)
+        if rule == "full":
+            pts_i = np.broadcast_to(g.wi[:, :, None, :], (n, J, K, 3)).reshape(-1, 3)
+            pts_o = np.broadcast_to(g.wo[:, None, :, :], (n, J, K, 3)).reshape(-1, 3)
+            cos0 = wi0[:, 2] * wo0[:, 2]
+            cz_i = np.maximum(g.wi[..., 2], 0.0)[:, :, None]
+            cz_o = np.maximum(g.wo[..., 2], 0.0)[:, None, :]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                w = ((g.w_i[:, None] * g.w_o[None, :])[None] * (cz_i * cz_o)
+                     / cos0[:, None, None]).reshape(-1)
+            per = J * K
+        else:  # J source points at the nominal detector, K detector points, minus the centre
+            pts_i = np.concatenate([g.wi, np.broadcast_to(wi0[:, None], (n, K, 3)),
+                                    wi0[:, None]], axis=1).reshape(-1, 3)
+            pts_o = np.concatenate([np.broadcast_to(wo0[:, None], (n, J, 3)), g.wo,
+                                    wo0[:, None]], axis=1).reshape(-1, 3)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                wi_ = g.w_i[None] * np.maximum(g.wi[..., 2], 0.0) / wi0[:, 2:3]
+                wo_ = g.w_o[None] * np.maximum(g.wo[..., 2], 0.0) / wo0[:, 2:3]
+            w = np.concatenate([wi_, wo_, -np.ones((n, 1))], axis=1).reshape(-1)
+            per = J + K + 1
         w = np.where(np.isfinite(w), w, 0.0)
         up = (pts_i[:, 2] > 0) & (pts_o[:, 2] > 0)
         w = np.where(up, w, 0.0)
     nodes = W = None
     if instrument.bands is not None and fd.wavelengths is not None:
         nodes, W, _ = instrument.band_matrix()
-    seg = np.arange(n + 1) * (j * k)
+    seg = np.arange(n + 1) * (per if j * k > 1 else 1)
     desc = (f"apertures {np.rad2deg(instrument.source_half_angle):.3g} deg / "
-            f"{np.rad2deg(instrument.detector_half_angle):.3g} deg ({j} x {k} points)"
+            f"{np.rad2deg(instrument.detector_half_angle):.3g} deg ({j} x {k} points, "
+            f"{rule} rule)"
             + ("" if nodes is None else f", {W.shape[1]} bands on {nodes.size} nodes"))
     return InstrumentForward(np.ascontiguousarray(pts_i), np.ascontiguousarray(pts_o),
                              np.ascontiguousarray(w), seg, nodes, W, desc)

@@ -82,7 +82,7 @@ def _gauss(pwi, pwo, pw, seg, dbase, y, sig2, fref2, mask, alpha, p1, p2, kdv, d
             if has_s:
                 for p in range(seg[i], seg[i + 1]):
                     wt = pw[p]
-                    if wt > 0.0:
+                    if wt != 0.0:
                         g, cc = _geometry(pwi[p, 0], pwi[p, 1], pwi[p, 2], pwo[p, 0], pwo[p, 1],
                                           pwo[p, 2], a2, a2, ia2, ia2, norm, dist, corr, K)
                         if lin_f0:

@@ -140,6 +140,27 @@ def _moves(name: str):
     return None  # emcee's default stretch move
 
 
+def _instrument(fd, fwd_all, lo, start, train, i_tr, i_ho, held):
+    """(forward of the training samples, of the held-out ones, separable-rule error / σ)."""
+    if fwd_all is None:
+        return None, None, None
+    err = None
+    if lo.instrument_rule == "auto" and fwd_all.points_per_sample > 1:
+        ins = None if lo.instrument in (True, "auto") else lo.instrument
+        sep = from_data(fd, ins, "separable").subset(i_tr)
+        full = fwd_all.subset(i_tr)
+        a = full.values(start.model, train.wavelengths, bands=False)
+        b = sep.values(start.model, train.wavelengths, bands=False)
+        sig = train.sigma if train.sigma is not None else np.maximum(np.abs(train.values), 1e-12)
+        diff = np.abs(np.broadcast_to(a - b if a.ndim == train.values.ndim else
+                                      (a - b)[:, None], train.values.shape)) / sig
+        err = float(np.max(diff[train.mask])) if np.any(train.mask) else 0.0
+        if err <= 0.01:
+            fwd_all = from_data(fd, ins, "separable")
+    fwd = fwd_all.subset(i_tr)
+    return fwd, None if held is None else fwd_all.subset(i_ho), err
+
+
 def _stored_summary(path, run: str) -> dict | None:
     if path is None or not Path(path).exists():
         return None
@@ -238,10 +259,10 @@ def sample(
     fd = as_fit_data(data, nan_policy=nan_policy)
     fwd_all = None
     if lo.instrument is not False and lo.instrument is not None:
-        fwd_all = from_data(fd, None if lo.instrument in (True, "auto") else lo.instrument)
+        ins = None if lo.instrument in (True, "auto") else lo.instrument
+        fwd_all = from_data(fd, ins, "separable" if lo.instrument_rule == "separable"
+                            else "full")
     train, held, i_tr, i_ho = _split(fd, po.holdout, rng)
-    fwd = None if fwd_all is None else fwd_all.subset(i_tr)
-    fwd_held = None if (fwd_all is None or held is None) else fwd_all.subset(i_ho)
     stored = _stored_summary(backend, run) if resume else None
     with numba_threads(_auto_threads(so.threads, train.n_values)):
         t_fit = time.perf_counter()
@@ -249,6 +270,7 @@ def sample(
             start = fit(model_or_name, train, fixed=fixed, spectral=spectral,
                         nan_policy=nan_policy, measure_eval=False, seed=seed)
         fit_seconds = time.perf_counter() - t_fit
+        fwd, fwd_held, rule_err = _instrument(fd, fwd_all, lo, start, train, i_tr, i_ho, held)
         layout = start.layout
         pri = resolve_priors(layout.decls, layout.free_names(), priors)
         post = LogPosterior(layout, train, pri, likelihood=lo.likelihood, nu=lo.nu,
@@ -322,6 +344,7 @@ def sample(
                  "fresnel": "rg" if post.rg is not None else "eta_k",
                  "instrument": None if fwd is None else fwd.description,
                  "instrument_points_per_sample": 1.0 if fwd is None else fwd.points_per_sample,
+                 "instrument_rule_error_sigma": rule_err,
                  "moves": so.moves,
                  "priors": {k: v.to_dict() for k, v in pri.items()}, "max_steps": max_steps,
                  "rhat_target": co.rhat_target, "ess_target": co.ess_target,

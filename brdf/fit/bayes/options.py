@@ -47,6 +47,9 @@ class LikelihoodOptions:
     instrument : average the model over the dataset's declared apertures
         (``True``/``"auto"`` where declared, ``False`` never, or an
         :class:`~brdf.measure.Instrument`).
+    instrument_rule : ``"auto"`` (the separable rule where it agrees with the
+        full one to 1 % of sigma, :mod:`brdf.fit.bayes.forward`), ``"full"`` or
+        ``"separable"``.
     """
 
     likelihood: str = "gaussian"
@@ -55,6 +58,12 @@ class LikelihoodOptions:
     linear: bool = True
     fresnel: str = "rg"
     instrument: Any = True
+    instrument_rule: str = "auto"
+
+    def __post_init__(self):
+        if self.instrument_rule not in ("auto", "full", "separable"):
+            raise BRDFValueError("instrument_rule must be 'auto', 'full' or 'separable'; got "
+                                 f"{self.instrument_rule!r}")
 
 
 @dataclass(frozen=True)

@@ -276,8 +276,10 @@ class Posterior:
                 f"q95 {c['dE00_q95']:.3g}")
         return "\n".join(lines)
 
-    def corner(self, path: str | Path) -> Path:
+    def corner(self, path: str | Path, labels: list[str] | None = None) -> Path:
         """A corner plot of the draws (PNG), written atomically.
+
+        ``labels``: the parameters to plot (default all).
 
         Titles give the median and the 90 % interval with enough decimals to show
         two significant digits of the sd.  The least-squares point (red) is drawn
@@ -290,12 +292,17 @@ class Posterior:
         matplotlib.use("Agg")
         import corner
 
-        d = self.draws.shape[1]
-        ls = np.full(d, np.nan)
-        ls[:self.start.theta.size] = self.start.theta
-        med = np.median(self.draws, axis=0)
-        sd = self.draws.std(axis=0)
-        lo, hi = np.min(self.draws, axis=0), np.max(self.draws, axis=0)
+        pick = list(range(len(self.labels))) if labels is None else [
+            self.labels.index(lab) for lab in labels]
+        names = [self.labels[j] for j in pick]
+        draws = self.draws[:, pick]
+        d = draws.shape[1]
+        ls_all = np.full(len(self.labels), np.nan)
+        ls_all[:self.start.theta.size] = self.start.theta
+        ls = ls_all[pick]
+        med = np.median(draws, axis=0)
+        sd = draws.std(axis=0)
+        lo, hi = np.min(draws, axis=0), np.max(draws, axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
             dist = np.abs(ls - med) / sd
         shown = np.isfinite(dist) & (dist <= 6.0)
@@ -303,20 +310,20 @@ class Posterior:
                for j in range(d)]
         rng = [(a, b) if b > a else (a - 0.5, b + 0.5) for a, b in rng]
         truths = [float(ls[j]) if shown[j] else None for j in range(d)]
-        fig = corner.corner(self.draws, labels=self.labels, quantiles=[0.05, 0.5, 0.95],
+        fig = corner.corner(draws, labels=names, quantiles=[0.05, 0.5, 0.95],
                             range=rng, show_titles=False,
                             truths=None if d == 1 or not any(shown) else truths,
                             truth_color="tab:red")
         axes = np.array(fig.axes).reshape(d, d)
-        q05, q95 = np.quantile(self.draws, [0.05, 0.95], axis=0)
+        q05, q95 = np.quantile(draws, [0.05, 0.95], axis=0)
         for j in range(d):
             dec = int(max(0, 1 - np.floor(np.log10(sd[j])))) if sd[j] > 0 else 3
-            axes[j, j].set_title(f"{self.labels[j]} = {med[j]:.{dec}f}\n"
+            axes[j, j].set_title(f"{names[j]} = {med[j]:.{dec}f}\n"
                                  f"90 %: [{q05[j]:.{dec}f}, {q95[j]:.{dec}f}]", fontsize=8)
             if d == 1 and shown[j]:
                 axes[j, j].axvline(ls[j], color="tab:red")
-        far = [f"{self.labels[j]} ({dist[j]:.0f} sd)" for j in range(min(d, self.start.theta.size))
-               if not shown[j]]
+        far = [f"{names[j]} ({dist[j]:.0f} sd)" for j in range(d)
+               if np.isfinite(ls[j]) and not shown[j]]
         note = "red: least-squares fit" + (f"; outside the plotted range: {', '.join(far)}"
                                            if far else "")
         fig.suptitle(f"posterior ({note})", y=1.02)
