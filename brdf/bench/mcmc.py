@@ -62,8 +62,9 @@ def numpy_log_prob(theta, data) -> float:
     return -0.5 * float(r @ r)
 
 
-def _peer(data, n_steps: int, seed: int = 0) -> dict:
-    """Plain emcee + numpy, started in a small ball at the truth: steps/s and ESS."""
+def _peer(data, max_steps: int, seed: int = 0, chunk: int = 200) -> dict:
+    """Plain emcee + numpy from a small ball at the truth, run until emcee's own advice
+    holds (N > 50 τ_max) and ESS_min = N x 32 / τ_max >= 1000, or ``max_steps``."""
     import emcee
 
     from ..fit.bayes import diagnostics
@@ -72,15 +73,18 @@ def _peer(data, n_steps: int, seed: int = 0) -> dict:
     p0 = np.array(list(TRUE.values())) * (1 + 1e-3 * rng.standard_normal((32, 3)))
     s = emcee.EnsembleSampler(32, 3, numpy_log_prob, args=(data,))
     s.random_state = np.random.RandomState(seed).get_state()
-    t0 = time.perf_counter()
-    s.run_mcmc(p0, n_steps, progress=False)
-    wall = time.perf_counter() - t0
-    chain = s.get_chain()
-    burn = n_steps // 4
-    tau = diagnostics.autocorr_time(chain[burn:])
-    ess = float(np.min((n_steps - burn) * 32 / tau))
-    return {"steps_per_second": n_steps / wall, "wall_seconds": wall, "ess_min": ess,
-            "tau": tau.tolist(), "seconds_to_target_ess": wall * TARGET_ESS / ess}
+    wall, state, reached, ess, tau = 0.0, p0, False, 0.0, np.full(3, np.inf)
+    while s.iteration < max_steps and not reached:
+        t0 = time.perf_counter()
+        state = s.run_mcmc(state, min(chunk, max_steps - s.iteration), progress=False)
+        wall += time.perf_counter() - t0
+        n = s.iteration
+        tau = diagnostics.autocorr_time(s.get_chain()[n // 4:])
+        ess = float(np.min(0.75 * n * 32 / tau))
+        reached = bool(0.75 * n > 50 * np.max(tau) and ess >= TARGET_ESS)
+    return {"steps_per_second": s.iteration / wall, "wall_seconds": wall, "n_steps": s.iteration,
+            "ess_min": ess, "tau": tau.tolist(), "reached": reached,
+            "seconds_to_target_ess": wall if reached else None}
 
 
 def _emcee_overhead(n_steps: int, seed: int = 0) -> float:
@@ -131,7 +135,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     data = dataset()
     repeat = 1 if quick else 3
     budget = 300 if quick else 1000
-    peer_steps = 200 if quick else 1000
+    peer_steps = 600 if quick else 2000
     runs, rate, peer, old = [], [], [], []
     with numba_threads(1):
         sample("ggx", data, max_steps=20, n_ensembles=1, progress=False)  # compile, cache
@@ -144,9 +148,8 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
                            n_ensembles=1, progress=False, seed=i, threads=1)
             rate.append(float(fixed.steps_per_second))
             peer.append(_peer(data, peer_steps, seed=i))
-            was = sample("ggx", data, ess_target=1e12, max_steps=budget,
-                         check_every=budget, fresnel="eta_k", moves="stretch",
-                         progress=False, seed=i, threads=1)
+            was = sample("ggx", data, ess_target=TARGET_ESS, max_steps=peer_steps,
+                         fresnel="eta_k", moves="stretch", progress=False, seed=i, threads=1)
             old.append(_run_record(was))
         demo = demo_dataset()
         model = demo.pop("model")
@@ -158,10 +161,17 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     sps = float(np.median(rate))
     t_ess = float(np.median([r["wall_seconds"] if r["converged"] else np.inf for r in runs]))
     peer_sps = float(np.median([p["steps_per_second"] for p in peer]))
-    peer_t = float(np.median([p["seconds_to_target_ess"] for p in peer]))
-    old_t = float(np.median([r["seconds_to_target_ess"] or np.inf for r in old]))
+    def _t(recs, key):  # median time when reached; else "> wall" (a lower bound)
+        got = [r[key] for r in recs]
+        if all(g is not None for g in got):
+            return float(np.median(got)), "="
+        return float(np.median([r["wall_seconds"] for r in recs])), ">"
+
+    peer_t, peer_rel = _t(peer, "seconds_to_target_ess")
+    old_t, old_rel = _t([dict(r, t=r["wall_seconds"] if r["converged"] else None) for r in old],
+                        "t")
     demo_rec = {"marginalised": _run_record(marg), "walked": _run_record(walked)}
-    ratio = t_ess / peer_t if peer_t > 0 else None
+    ratio = t_ess / peer_t if peer_t > 0 else None  # an upper bound when peer_rel is ">"
     notes = [f"{repeat} runs of 4 ensembles x 32 walkers until bulk and tail ESS >= "
              f"{TARGET_ESS:g} and R-hat < 1.01 (at most 5000 steps); steps/s over a fixed "
              f"{budget}-step budget of one ensemble; one numba thread; medians",
@@ -170,20 +180,24 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     if sps < 1000:
         notes.append(f"steps/s target missed: {sps:.0f} steps/s; our likelihood and moves "
                      f"take {100 * (1 - sps / overhead):.0f} % of each step, emcee the rest")
-    notes.append(f"same posterior before issue 16 ((eta, k) coordinates, stretch move): time "
-                 f"to ESS {TARGET_ESS:g} ~{old_t:.3g} s (extrapolated from "
-                 f"{old[0]['n_steps']} steps x 4 ensembles)")
+    notes.append(f"same posterior as before issue 16 ((eta, k) coordinates, stretch move), same "
+                 f"verdict: time to ESS {TARGET_ESS:g} {old_rel} {old_t:.3g} s "
+                 + ("" if old_rel == "=" else f"(not converged within {peer_steps} steps: "
+                    f"{old[0]['reason']})"))
+    notes.append(f"plain emcee + numpy: time to N > 50 tau and ESS {TARGET_ESS:g} {peer_rel} "
+                 f"{peer_t:.3g} s" + ("" if peer_rel == "=" else
+                                      f" (not reached within {peer_steps} steps)"))
     notes.append(
         f"demo-sized posterior (19 parameters): amplitudes integrated out "
         f"{'converged' if marg.converged else 'NOT converged'} in "
         f"{demo_rec['marginalised']['wall_seconds']:.3g} s (ESS min "
         f"{demo_rec['marginalised']['ess_min']:.0f}); all walked by emcee: ESS min "
         f"{demo_rec['walked']['ess_min']:.0f} after {budget} steps "
-        f"({demo_rec['walked']['wall_seconds']:.3g} s), time to ESS {TARGET_ESS:g} "
-        f"~{demo_rec['walked']['seconds_to_target_ess'] or float('inf'):.3g} s")
+        f"({demo_rec['walked']['wall_seconds']:.3g} s, {demo_rec['walked']['reason']})")
     conv = sum(r["converged"] for r in runs)
-    head = (f"time to ESS {TARGET_ESS:g} {t_ess:.3g} s (plain emcee+numpy ~{peer_t:.3g} s, "
-            f"before ~{old_t:.3g} s); {sps:.0f} steps/s (32 walkers, GGX) vs plain "
+    head = (f"time to ESS {TARGET_ESS:g} {t_ess:.3g} s (plain emcee+numpy {peer_rel} "
+            f"{peer_t:.3g} s, before {old_rel} {old_t:.3g} s); {sps:.0f} steps/s (32 walkers, "
+            f"GGX; emcee alone {overhead:.0f}) vs plain "
             f"emcee+numpy {peer_sps:.0f}; {conv}/{repeat} runs converged")
     return make_entry(
         "mcmc", "MCMC steps/s (32 walkers, GGX) and time to a target ESS",
@@ -196,7 +210,8 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
         met=bool(sps >= 1000 and t_ess <= 15.0), headline=head,
         figures={"steps_per_second": sps, "emcee_overhead_steps_per_second": overhead,
                  "peer_steps_per_second": peer_sps, "peer_seconds_to_target_ess": peer_t,
-                 "before_seconds_to_target_ess": old_t,
+                 "peer_reached": peer_rel == "=", "before_seconds_to_target_ess": old_t,
+                 "before_converged": old_rel == "=",
                  "seconds_to_target_ess": t_ess, "target_ess": TARGET_ESS, "runs": runs,
                  "peer_runs": peer, "before_runs": old, "demo_posterior": demo_rec,
                  "n_samples": len(data["values"])},
@@ -204,7 +219,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
               "series": [series("brdf.fit.bayes.sample", list(range(repeat)),
                                 [r["wall_seconds"] for r in runs],
                                 [f"seed {i}" for i in range(repeat)]),
-                         series("plain emcee + numpy", list(range(repeat)),
-                                [p["seconds_to_target_ess"] for p in peer],
+                         series("plain emcee + numpy (wall; a lower bound if not reached)",
+                                list(range(repeat)), [p["wall_seconds"] for p in peer],
                                 [f"seed {i}" for i in range(repeat)])]},
         notes=notes)

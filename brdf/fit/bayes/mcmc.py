@@ -362,9 +362,14 @@ def _verdict(samplers, post: LogPosterior, co: ConvergenceOptions, tau_prev, see
     """τ, burn-in, thinning, completed draws, R-hat, bulk / tail ESS and the verdict."""
     n = min(s.iteration for s in samplers)
     d_full = len(post.labels)
-    if n < 8:
+    if n < 8:  # too short for any diagnostic: the draws as they are
+        draws = np.zeros((len(samplers), 0, d_full))
+        if n > 0:
+            chains = [s.get_chain()[:n] for s in samplers]
+            draws = post.complete(diagnostics.pooled_chains(chains, 0, 1),
+                                  np.random.default_rng([seed, 5]))
         return {"converged": False, "tau": np.full(d_full, np.inf), "burn": 0, "thin": 1,
-                "reason": "no steps run yet", "draws": np.zeros((len(samplers), 0, d_full)),
+                "reason": f"only {n} steps run (8 needed for a verdict)", "draws": draws,
                 "rhat": np.full(d_full, np.nan), "ess": np.zeros(d_full),
                 "ess_tail": np.zeros(d_full), "tau_report": {}}
     chains = [s.get_chain()[:n] for s in samplers]

@@ -22,8 +22,13 @@ import numpy as np
 
 from ..._atomic import save_figure
 from ..._json import to_jsonable
+from ...errors import BRDFError
 
-__all__ = ["Posterior", "predictive_coverage", "COLOUR_GEOMETRY"]
+__all__ = ["Posterior", "predictive_coverage", "COLOUR_GEOMETRY", "ArvizMissingError"]
+
+
+class ArvizMissingError(BRDFError, ImportError):
+    """The optional arviz package is needed (``Posterior.to_inference_data``)."""
 
 #: Illumination / viewing geometry of the colour summary: 45°:0° (CIE 15 45/0).
 COLOUR_GEOMETRY = (np.deg2rad(45.0), 0.0)
@@ -335,19 +340,15 @@ class Posterior:
         try:
             import arviz as az
         except ImportError as exc:  # pragma: no cover - depends on the environment
-            from ...errors import BRDFError
-
-            class _Missing(BRDFError, ImportError):
-                pass
-
-            raise _Missing("to_inference_data needs arviz: pip install arviz") from exc
+            raise ArvizMissingError("to_inference_data needs arviz: pip install "
+                                    "'brdf-toolkit[arviz]' (or pip install arviz)") from exc
         ch = self.chains if self.chains is not None else self.draws[None]
         names = [lab.replace(".", "_") for lab in self.labels]
         posterior = {n: ch[:, :, j] for j, n in enumerate(names)}
         d = self.post.data
         obs = {"values": np.asarray(d.values), "sigma": np.asarray(d.sigma)
                if d.sigma is not None else np.zeros_like(np.asarray(d.values))}
-        stats = {"rhat": np.broadcast_to(np.nanmax(self.rhat), ch.shape[:2]).copy()}
+        stats = {"acceptance": np.full(ch.shape[:2], self.acceptance)}
         idata = az.from_dict(posterior=posterior, observed_data=obs, sample_stats=stats,
                              attrs={"model": self.start.model_name, "status": self.status,
                                     "labels": ",".join(self.labels)})
