@@ -95,7 +95,7 @@ def test_mcmc_subset(tmp_path):
     mc = m.meta["mcmc"]
     assert mc["labels"] == ["kd", "ks", "exponent"] and mc["done"].tolist() == [1, 1]
     assert mc["texels"].tolist() == [list(t) for t in chosen] and not mc["failed"].any()
-    assert np.all(mc["n_steps"] == 300) and np.all(mc["acceptance"] > 0.1)
+    assert np.all(mc["n_steps"] <= 300) and np.all(mc["acceptance"] > 0.1)  # may converge sooner
     for r, (ix, iy) in enumerate(chosen):
         for q, lab in enumerate(mc["labels"]):
             t = truth[lab][iy, ix]

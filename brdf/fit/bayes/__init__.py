@@ -1,8 +1,12 @@
 """Bayesian estimation (emcee) on top of the least-squares layer: :func:`sample`.
 
-- :mod:`.mcmc`: :func:`sample`, the ensembles and the stopping rule;
-- :mod:`.likelihood`: the log-posterior (:class:`LogPosterior`);
-- :mod:`.batch`: its compiled batch likelihood for the common lobes;
+- :mod:`.mcmc`: :func:`sample`, the ensembles and the verdict;
+- :mod:`.options`: its option groups (likelihood, sampler, convergence, predictive);
+- :mod:`.likelihood`: the log-posterior (:class:`LogPosterior`) and its coordinates;
+- :mod:`.marginal`: linear amplitudes integrated out (compiled Gaussian marginal);
+- :mod:`.batch`: the compiled Student-t batch likelihood for the common lobes;
+- :mod:`.fresnel_rg`: conductor Fresnel as reflectance and edge tint (Gulbrandsen 2014);
+- :mod:`.forward`: the instrument's apertures in the forward model;
 - :mod:`.priors`: priors declared with the parameters;
 - :mod:`.posterior`: the result (:class:`Posterior`);
 - :mod:`.chains`: chains on disk (emcee's HDF5 layout, buffered);
@@ -12,7 +16,9 @@
 from __future__ import annotations
 
 from .mcmc import sample
+from .options import ConvergenceOptions, LikelihoodOptions, PredictiveOptions, SamplerOptions
 from .posterior import Posterior
 from .priors import Prior
 
-__all__ = ["sample", "Posterior", "Prior"]
+__all__ = ["sample", "Posterior", "Prior", "LikelihoodOptions", "SamplerOptions",
+           "ConvergenceOptions", "PredictiveOptions"]

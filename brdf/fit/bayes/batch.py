@@ -10,10 +10,12 @@ same compiled functions the models use, so the two cannot drift apart).
 Covered: ``lambert``, isotropic ``ggx`` / ``beckmann`` (any Fresnel kind,
 either shadowing) and their sum ``lambert + ggx|beckmann``, with the
 diffuse albedo shared or one value per band and every other parameter one
-scalar shared by all bands, Gaussian or Student-t likelihood, with or without the
-discrepancy / noise terms.  :func:`compile_batch` returns ``None`` for anything
-else and :class:`~brdf.fit.bayes.likelihood.LogPosterior` falls back to evaluating
-the model walker by walker.
+scalar shared by all bands, with or without the discrepancy / noise terms.
+:func:`analyse` finds the kernel roles of a model (``None`` when not covered:
+:class:`~brdf.fit.bayes.likelihood.LogPosterior` then evaluates the model walker
+by walker).  This module's kernel serves the Student-t likelihood; the Gaussian
+one (with the amplitudes integrated out and the instrument's apertures) is
+:mod:`.marginal`, which shares :class:`BatchLikelihood`'s role columns.
 """
 
 from __future__ import annotations
