@@ -79,6 +79,8 @@ def _initial_ball(post: LogPosterior, start, n_walkers: int, ball: float, rng) -
     for j, name in enumerate(post.extra):
         rmse = float(start.metrics.get("rmse", 0.0)) or 1e-3
         theta0[n + j] = 0.01 if name == "discrepancy" else rmse
+    if post.rg is not None:  # k = 0 is the edge of the (r, g) map (Jacobian 1/k): step inside
+        theta0[post.rg[1]] = max(theta0[post.rg[1]], 1e-6 * (1.0 + theta0[post.rg[0]]))
     s0 = post.coordinates(theta0)
     # scale of each sampler coordinate: the fit's error carried through the map
     # (finite differences of coordinates(), so every change of variables is covered)
