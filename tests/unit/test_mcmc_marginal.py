@@ -283,3 +283,19 @@ def test_to_inference_data_round_trips_through_netcdf(tmp_path):
                                   post.chains[:, :, 0])
     # arviz's own R-hat on the exported draws agrees with the result's
     assert float(az.rhat(back).ggx_alpha) == pytest.approx(post.rhat[1], abs=2e-3)
+
+
+def test_compiled_rg_paths_equal_the_numpy_ones():
+    rng = np.random.default_rng(13)
+    r, g = rng.uniform(-0.1, 1.1, 5000), rng.uniform(-0.5, 2.0, 5000)
+    e1, k1 = fresnel_rg.rg_to_eta_k(r, g)
+    e2, k2 = fresnel_rg.rg_to_eta_k_fast(r, g)
+    np.testing.assert_array_equal(np.isnan(e1), np.isnan(e2))
+    np.testing.assert_allclose(e2, e1, rtol=1e-14, equal_nan=True)
+    np.testing.assert_allclose(k2, k1, rtol=1e-14, equal_nan=True)
+    ok = np.isfinite(e1)
+    ref = np.where((e1 >= 0.5) & (e1 <= 3.0) & (k1 >= 1.0) & (k1 <= 5.0),
+                   -np.log(2.5) - np.log(4.0) + fresnel_rg.log_jacobian(r, e1, k1), -np.inf)
+    got = fresnel_rg.uniform_log_prior(r[ok], e1[ok], k1[ok], (0.5, 3.0), (1.0, 5.0))
+    np.testing.assert_allclose(got, ref[ok], rtol=1e-12)
+    assert np.isfinite(got).sum() > 100

@@ -25,9 +25,13 @@ Jacobian of ``(r, g) -> (eta, k)``: with ``k = K(eta, r)``,
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-__all__ = ["rg_to_eta_k", "eta_k_to_rg", "log_jacobian"]
+import numpy as np
+from numba import njit
+
+__all__ = ["rg_to_eta_k", "eta_k_to_rg", "log_jacobian", "rg_to_eta_k_fast",
+           "uniform_log_prior"]
 
 
 def _bounds(r):
@@ -64,3 +68,54 @@ def log_jacobian(r, eta, k):
         n_min, n_max = _bounds(r)
         out = np.log(n_max - n_min) + np.log(2.0 * eta) - np.log(k) - 2.0 * np.log1p(-r)
     return np.where(np.isfinite(out), out, -np.inf)
+
+
+@njit(cache=True)
+def _rg_to_eta_k_fast(r, g, eta, k):  # pragma: no cover - compiled
+    for i in range(r.shape[0]):
+        ri, gi = r[i], g[i]
+        eta[i] = math.nan
+        k[i] = math.nan
+        if not (ri > 0.0 and ri < 1.0):
+            continue
+        sr = math.sqrt(ri)
+        n_min = (1.0 - ri) / (1.0 + ri)
+        n_max = (1.0 + sr) / (1.0 - sr)
+        e = gi * n_min + (1.0 - gi) * n_max
+        k2 = (ri * (e + 1.0) ** 2 - (e - 1.0) ** 2) / (1.0 - ri)
+        if k2 >= 0.0 and e > 0.0 and math.isfinite(e):
+            eta[i] = e
+            k[i] = math.sqrt(k2)
+
+
+@njit(cache=True)
+def _uniform_log_prior(r, eta, k, lo_e, hi_e, lo_k, hi_k, out):  # pragma: no cover
+    c = -math.log(hi_e - lo_e) - math.log(hi_k - lo_k)
+    for i in range(r.shape[0]):
+        e, kk, ri = eta[i], k[i], r[i]
+        if not (e >= lo_e and e <= hi_e and kk >= lo_k and kk <= hi_k and kk > 0.0):
+            out[i] = -math.inf
+            continue
+        sr = math.sqrt(ri)
+        span = (1.0 + sr) / (1.0 - sr) - (1.0 - ri) / (1.0 + ri)
+        out[i] = c + math.log(span) + math.log(2.0 * e) - math.log(kk) - 2.0 * math.log1p(-ri)
+
+
+def rg_to_eta_k_fast(r: np.ndarray, g: np.ndarray):
+    """Compiled :func:`rg_to_eta_k` of 1-D float arrays (the sampler's hot path)."""
+    r = np.ascontiguousarray(r, dtype=np.float64)
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    eta, k = np.empty_like(r), np.empty_like(r)
+    _rg_to_eta_k_fast(r, g, eta, k)
+    return eta, k
+
+
+def uniform_log_prior(r, eta, k, eta_bounds, k_bounds) -> np.ndarray:
+    """ln of uniform priors on eta and k plus :func:`log_jacobian`, compiled (1-D)."""
+    out = np.empty(np.shape(r))
+    _uniform_log_prior(np.ascontiguousarray(r, dtype=np.float64),
+                       np.ascontiguousarray(eta, dtype=np.float64),
+                       np.ascontiguousarray(k, dtype=np.float64),
+                       float(eta_bounds[0]), float(eta_bounds[1]), float(k_bounds[0]),
+                       float(k_bounds[1]), out)
+    return out

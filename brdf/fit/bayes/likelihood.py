@@ -205,7 +205,12 @@ class LogPosterior:
             out[..., n:] = np.exp(full[..., n:])
             if self.rg is not None:
                 je, jk = self.rg
-                out[..., je], out[..., jk] = fresnel_rg.rg_to_eta_k(full[..., je], full[..., jk])
+                if full.ndim == 2:  # the sampler's batch: compiled
+                    out[:, je], out[:, jk] = fresnel_rg.rg_to_eta_k_fast(full[:, je],
+                                                                         full[:, jk])
+                else:
+                    out[..., je], out[..., jk] = fresnel_rg.rg_to_eta_k(full[..., je],
+                                                                        full[..., jk])
         if self.noise:
             out[..., -1] *= self._noise_scale
         return out
@@ -301,12 +306,14 @@ class LogPosterior:
             if theta is None:
                 theta = self.natural(s)
             eta, k = theta[:, je], theta[:, jk]
+            ci = int(np.searchsorted(self.sampled_idx, je))
+            pe, pk = self.priors[self.free_name_of(je)], self.priors[self.free_name_of(jk)]
+            if pe.kind == pk.kind == "uniform":  # the default priors: compiled
+                return lp + fresnel_rg.uniform_log_prior(s[:, ci], eta, k, pe.support,
+                                                         pk.support)
             ok = np.isfinite(eta) & np.isfinite(k)
             eta, k = np.where(ok, eta, -1.0), np.where(ok, k, -1.0)
-            ci = int(np.searchsorted(self.sampled_idx, je))
-            part = (self.priors[self.free_name_of(je)].logpdf(eta)
-                    + self.priors[self.free_name_of(jk)].logpdf(k)
-                    + fresnel_rg.log_jacobian(s[:, ci], eta, k))
+            part = (pe.logpdf(eta) + pk.logpdf(k) + fresnel_rg.log_jacobian(s[:, ci], eta, k))
             lp = lp + np.where(ok, part, -np.inf)
         return lp
 
