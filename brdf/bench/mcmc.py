@@ -136,7 +136,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     repeat = 1 if quick else 3
     budget = 300 if quick else 1000
     peer_steps = 600 if quick else 2000
-    runs, rate, peer, old = [], [], [], []
+    runs, rate, rate_stretch, peer, old = [], [], [], [], []
     with numba_threads(1):
         sample("ggx", data, max_steps=20, n_ensembles=1, progress=False)  # compile, cache
         for i in range(repeat):  # interleaved: ours, peers, ours, peers ...
@@ -147,6 +147,9 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
             fixed = sample("ggx", data, ess_target=1e12, max_steps=budget, check_every=budget,
                            n_ensembles=1, progress=False, seed=i, threads=1)
             rate.append(float(fixed.steps_per_second))
+            st = sample("ggx", data, ess_target=1e12, max_steps=budget, check_every=budget,
+                        n_ensembles=1, moves="stretch", progress=False, seed=i, threads=1)
+            rate_stretch.append(float(st.steps_per_second))
             peer.append(_peer(data, peer_steps, seed=i))
             was = sample("ggx", data, ess_target=TARGET_ESS, max_steps=peer_steps,
                          fresnel="eta_k", moves="stretch", progress=False, seed=i, threads=1)
@@ -177,9 +180,13 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
              f"{budget}-step budget of one ensemble; one numba thread; medians",
              f"emcee alone (a log-probability costing nothing) runs {overhead:.0f} steps/s on "
              f"this machine now: the ceiling of any emcee-based sampler here"]
+    sps_stretch = float(np.median(rate_stretch))
+    notes.append(f"steps/s with the DE moves (the default) {sps:.0f}, with emcee's stretch move "
+                 f"{sps_stretch:.0f}: DE costs more per step and mixes better per second")
     if sps < 1000:
-        notes.append(f"steps/s target missed: {sps:.0f} steps/s; our likelihood and moves "
-                     f"take {100 * (1 - sps / overhead):.0f} % of each step, emcee the rest")
+        notes.append(f"steps/s target missed: {sps:.0f} steps/s; the likelihood and the moves "
+                     f"take {100 * (1 - sps / overhead):.0f} % of each step, emcee's loop the "
+                     "rest")
     notes.append(f"same posterior as before issue 16 ((eta, k) coordinates, stretch move), same "
                  f"verdict: time to ESS {TARGET_ESS:g} {old_rel} {old_t:.3g} s "
                  + ("" if old_rel == "=" else f"(not converged within {peer_steps} steps: "
@@ -208,7 +215,8 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
         peer_status="present",
         target=">= 1000 steps/s and time to ESS 1000 <= 15 s",
         met=bool(sps >= 1000 and t_ess <= 15.0), headline=head,
-        figures={"steps_per_second": sps, "emcee_overhead_steps_per_second": overhead,
+        figures={"steps_per_second": sps, "steps_per_second_stretch": sps_stretch,
+                 "emcee_overhead_steps_per_second": overhead,
                  "peer_steps_per_second": peer_sps, "peer_seconds_to_target_ess": peer_t,
                  "peer_reached": peer_rel == "=", "before_seconds_to_target_ess": old_t,
                  "before_converged": old_rel == "=",
