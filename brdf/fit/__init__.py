@@ -14,7 +14,9 @@ Public entry points
 - :func:`sample`: Bayesian estimation with emcee.
 
 Every name is imported on first use (PEP 562), so ``import brdf.fit.losses``
-(the CLI's option list) does not import scipy, numba or emcee.
+(the CLI's option list) does not import scipy, numba or emcee.  The layers are
+sub-packages: :mod:`brdf.fit.bayes` (``sample``, Bayesian estimation with emcee)
+and :mod:`brdf.fit.texels` (per-texel fitting at scale).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ _WHERE = {
     "LOSSES": "losses",
     "FitResult": "result",
     "load_result": "result",
-    "sample": "mcmc",
+    "sample": "bayes",
 }
 
 __all__ = ["fit", "compare", "Comparison", "FitResult", "load_result", "LOSSES", "FitData",

@@ -35,9 +35,9 @@ import time
 import emcee
 import numpy as np
 
-from .. import _hdf5
-from .._atomic import file_lock
-from ..errors import BRDFFormatError
+from ... import _hdf5
+from ..._atomic import file_lock
+from ...errors import BRDFFormatError
 
 __all__ = ["BufferedHDFBackend", "run_group", "WRITER_WAIT"]
 
