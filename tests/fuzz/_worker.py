@@ -70,7 +70,10 @@ def r_maps(p):
 
 
 def r_chains(p):
-    from brdf.fit import chains
+    try:
+        from brdf.fit.bayes import chains
+    except ImportError:  # the toolkit before the Bayesian layer had its sub-package
+        from brdf.fit import chains
 
     out = []
     for k in (0, 1):
@@ -136,7 +139,12 @@ def main() -> None:
     from brdf.errors import BRDFError
 
     # import every reader's modules now, so the cap applies to what a file makes us allocate
-    for mod in ("brdf.store", "brdf.measure", "brdf.fit.result", "brdf.fit.chains", "brdf.cli",
+    chains_mod = "brdf.fit.bayes.chains"
+    try:
+        __import__(chains_mod)
+    except ImportError:
+        chains_mod = "brdf.fit.chains"
+    for mod in ("brdf.store", "brdf.measure", "brdf.fit.result", chains_mod, "brdf.cli",
                 "brdf.io.rgl", "brdf.io.merl", "brdf.io.scans", "brdf.render.images"):
         __import__(mod)
     with open("/proc/self/status") as fh:
