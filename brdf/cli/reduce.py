@@ -34,6 +34,13 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.tol is None) == (args.kind is None):
         raise BRDFValueError("give either --tol T or one or more --kind K")
+    from ..io import detect_format
+
+    kind = detect_format(args.file)
+    if kind in ("rgl", "merl"):
+        raise BRDFValueError(
+            f"FILE {args.file} is a measured {kind.upper()} file; reduce works on store "
+            f"tables: `brdf convert {args.file} table.h5` makes one")
     with store.open(args.file) as table:
         if args.tol is not None:
             reduced, report = table.auto_reduce(args.tol)
