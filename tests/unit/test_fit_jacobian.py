@@ -62,7 +62,13 @@ def test_fit_with_analytic_jacobian_reaches_the_finite_difference_optimum(name):
     a = fit.fit(name, data, spectral="shared", measure_eval=False)
     b = fit.fit(name, data, spectral="shared", measure_eval=False, jac="2-point")
     assert a.options["analytic_jacobian"] and not b.options["analytic_jacobian"]
-    assert a.converged and b.converged
+    # lambert + blinn_phong has a degenerate pair (only albedo + kd is determined): the
+    # analytic Jacobian has rank 3 of 4 and the diagnosis says so; the finite-difference
+    # one hides the degeneracy in its rounding noise (rank 4)
+    if name == "lambert+blinn_phong":
+        assert a.fit_status == "rank_deficient" and not a.converged
+    else:
+        assert a.converged and b.converged
     ca, cb = a.metrics["cost"], b.metrics["cost"]
     assert abs(ca - cb) <= 1e-9 * cb
     # lambert.albedo + blinn_phong.kd is determined, not each: compare the fitted values

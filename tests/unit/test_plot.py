@@ -185,7 +185,7 @@ def test_a_spectral_store_table_is_plotted_on_bands(tmp_path):
     from brdf.models import create
     from brdf.store import Axis
 
-    th = np.linspace(0, np.pi / 2, 4)
+    th = np.linspace(0, 1.5, 4)  # a node at pi/2 would hold 0 (the horizon rule)
     axes = [Axis("theta_i", th), Axis("theta_o", th),
             Axis("phi_d", np.linspace(0, 2 * np.pi, 6, endpoint=False)),
             Axis("wavelength", [450.0, 650.0])]
