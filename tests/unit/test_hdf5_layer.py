@@ -156,6 +156,10 @@ def test_store_values_read_lazily_are_checked(tmp_path, monkeypatch):
 def test_probe_survives_a_hang_and_a_crash(tmp_path, monkeypatch):
     p = _toolkit_file(tmp_path / "a.h5", x=np.arange(4.0))
     assert _hdf5.probe(p) is None
+    # the fork path, where the child runs the patched walker below (with other threads
+    # alive, as after a dask test in the same process, the probe starts a fresh
+    # interpreter instead, which the patch cannot reach)
+    monkeypatch.setattr(_hdf5.threading, "active_count", lambda: 1)
     monkeypatch.setattr(_h5walk, "probe", lambda *a: __import__("time").sleep(60))
     assert "did not finish" in _hdf5.probe(p, timeout=0.5)
     monkeypatch.setattr(_h5walk, "probe", lambda *a: os.kill(os.getpid(), signal.SIGSEGV))
