@@ -54,7 +54,8 @@ def make_seeds(code: Path, out: Path) -> dict[str, Path]:
     return {line.split()[0]: Path(line.split()[1]) for line in res.stdout.splitlines()}
 
 
-def run(n: int, code: Path, timeout: float, budget: int, start: int = 0) -> dict:
+def run(n: int, code: Path, timeout: float, budget: int, start: int = 0,
+        out: Path | None = None) -> dict:
     counts: dict = collections.defaultdict(collections.Counter)
     examples: dict = collections.defaultdict(list)
     t0 = time.perf_counter()
@@ -73,6 +74,9 @@ def run(n: int, code: Path, timeout: float, budget: int, start: int = 0) -> dict
                     examples[reader].append({"case": i, "format": fmt, "kind": kind,
                                              "mutation": what, **ans})
                 dst.unlink(missing_ok=True)
+                if out is not None and (i - start + 1) % 500 == 0:  # partial counts so far
+                    out.write_text(json.dumps({"done": i - start + 1, "counts": {
+                        k: dict(v) for k, v in sorted(counts.items())}}, indent=1))
         finally:
             worker.close()
     return {"n": n, "seconds": round(time.perf_counter() - t0, 1), "code": str(code),
@@ -89,7 +93,8 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=2 << 30)
     ap.add_argument("--out", default=None)
     a = ap.parse_args()
-    report = run(a.n, Path(a.code).resolve(), a.timeout, a.budget, a.start)
+    report = run(a.n, Path(a.code).resolve(), a.timeout, a.budget, a.start,
+                 Path(a.out + ".partial") if a.out else None)
     text = json.dumps(report, indent=1)
     if a.out:
         Path(a.out).write_text(text)
