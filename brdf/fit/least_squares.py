@@ -291,6 +291,16 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
     if plan is not None:
         obj.use_sparse = False  # the covariance at the end: dense, exact SVD
         run = _optimise_compiled(plan, fd, loss, n_starts, max_nfev)
+        if solver == "auto" and (run["status"] == 0 or _at_bounds(layout, run["u"])):
+            # the compiled loop ran out of iterations (a lobe on alpha's lower bound under
+            # the relative loss) or stopped on a bound (a 0.0024-wide Beckmann lobe of the
+            # MERL set: albedo 0 in two bands, the truth 0.05): the scipy path runs too, from
+            # its own starts, and the lower cost wins, so "converged" keeps its meaning
+            other = _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev,
+                                    grid_per_decade, seed)
+            if _cost(obj, other["u"]) <= _cost(obj, run["u"]):
+                plan = None  # reported as the scipy path
+                run = other
     else:
         run = _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev,
                               grid_per_decade, seed)
@@ -426,6 +436,11 @@ def _result(obj, model, run, fit_seconds, *, absolute_sigma, measure_eval,
         data_provenance=fd.provenance,
         options=options,
     )
+
+
+def _cost(obj, u: np.ndarray) -> float:
+    r = obj.residuals_of(obj.model_values(u))
+    return 0.5 * float(r @ r)
 
 
 def _at_bounds(layout: Layout, u: np.ndarray, tol: float = 1e-4) -> list[str]:
