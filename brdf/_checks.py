@@ -29,6 +29,20 @@ __all__ = [
 WAVELENGTH_RANGE_NM = (200.0, 3000.0)
 
 
+def did_you_mean(word: Any, choices, n: int = 3) -> str:
+    """``"did you mean 'ggx'?"`` for the closest of ``choices`` to ``word``, or ``""``.
+
+    Examples
+    --------
+    >>> did_you_mean("lambrt", ["lambert", "ggx"])
+    "did you mean 'lambert'?"
+    """
+    import difflib
+
+    near = difflib.get_close_matches(str(word), list(choices), n=n, cutoff=0.6)
+    return f"did you mean {' or '.join(repr(x) for x in near)}?" if near else ""
+
+
 def describe(value: Any, limit: int = 60) -> str:
     """A short, readable rendering of ``value`` for error messages."""
     if isinstance(value, np.ndarray):

@@ -148,15 +148,14 @@ def parse_grid(text: str):
 def image_delta_e00(a, b) -> dict:
     """CIEDE2000 statistics between two renders of one scene, over the pixels either lights
     (relative to the scene's white)."""
-    import numpy as np
-
+    from ..plots.spheres import de_stats
     from ..render.pipeline import delta_e00
 
     xa, xb = a.xyz.reshape(-1, 3), b.xyz.reshape(-1, 3)
     lit = (xa[:, 1] > 0) | (xb[:, 1] > 0)
-    de = delta_e00(xa[lit], xb[lit], a.white_xyz) if lit.any() else np.zeros(0)
-    q = (lambda p: float(np.percentile(de, p))) if de.size else (lambda p: 0.0)
-    return {"median": q(50), "p95": q(95), "max": q(100), "pixels": int(de.size)}
+    if not lit.any():
+        return {"median": 0.0, "p95": 0.0, "max": 0.0, "pixels": 0}
+    return de_stats(delta_e00(xa[lit], xb[lit], a.white_xyz))
 
 
 def run(args: argparse.Namespace) -> int:

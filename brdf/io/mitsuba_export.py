@@ -68,10 +68,6 @@ def material_model(material) -> tuple[dict, Any]:
         ".bsdf file is used as it is by Mitsuba's 'measured' plugin)")
 
 
-def _as_model_dict(model) -> dict:
-    return material_model(model)[0]
-
-
 def _spectral_values(value):
     return value["values"] if isinstance(value, dict) else value
 

@@ -34,7 +34,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .._checks import as_float_array
+from .._checks import as_float_array, did_you_mean
 from ..errors import BRDFValueError
 
 __all__ = ["CHANNELS", "DEFAULT_SPACE", "UPSAMPLING", "CHANNEL_WAVELENGTHS", "basis",
@@ -55,12 +55,10 @@ def check_space(colour_space: str) -> str:
     import colour
 
     if not isinstance(colour_space, str) or colour_space not in colour.RGB_COLOURSPACES:
-        import difflib
-
-        near = difflib.get_close_matches(str(colour_space), list(colour.RGB_COLOURSPACES), 3)
+        hint = did_you_mean(colour_space, colour.RGB_COLOURSPACES)
         raise BRDFValueError(
             f"colour_space must be an RGB colour space known to colour-science (e.g. 'sRGB'); "
-            f"got {colour_space!r}" + (f"; did you mean {near}?" if near else "")
+            f"got {colour_space!r}" + (f"; {hint}" if hint else "")
         )
     return colour_space
 

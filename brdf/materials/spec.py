@@ -19,7 +19,6 @@ sum **with a diffuse lobe** (``lambert``, ``oren_nayar``) it is a dielectric coa
 
 from __future__ import annotations
 
-import difflib
 import json
 import os
 import re
@@ -213,8 +212,3 @@ def model_of(spec: Any, what: str = "model"):
             return load_result(path, group or None).model
     return parse_model(spec, what)
 
-
-def did_you_mean(word: str, choices) -> str:
-    """``"; did you mean 'ggx'?"`` or ``""``."""
-    near = difflib.get_close_matches(str(word), list(choices), n=3, cutoff=0.6)
-    return f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""

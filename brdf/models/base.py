@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .._checks import as_float_array, check_nanometres, describe
+from .._checks import as_float_array, check_nanometres, describe, did_you_mean
 from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 from ..geometry import above_horizon
 from ._inputs import out_buffer, prepare, wavelengths
@@ -73,11 +73,8 @@ class Model:
         known = {p.name for p in self._params}
         unknown = [k for k in kwargs if k not in known]
         if unknown:
-            import difflib
-
-            near = difflib.get_close_matches(
-                unknown[0], sorted(known | set(self.OPTIONS)), n=2, cutoff=0.6)
-            hint = f" (did you mean {' or '.join(repr(n) for n in near)}?)" if near else ""
+            hint = did_you_mean(unknown[0], sorted(known | set(self.OPTIONS)), n=2)
+            hint = f" ({hint})" if hint else ""
             raise BRDFKeyError(
                 f"{self.name}: unknown parameter {unknown[0]!r}{hint}; its parameters are "
                 f"{[p.name for p in self._params]} and options {list(self.OPTIONS)}"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .._checks import describe
+from .._checks import describe, did_you_mean
 from ..errors import BRDFKeyError, BRDFTypeError
 from .base import Model
 
@@ -57,10 +57,8 @@ def model_class(name: str) -> type[Model]:
     try:
         return _REGISTRY[name]
     except KeyError:
-        import difflib
-
-        near = difflib.get_close_matches(name, list(_REGISTRY), n=3, cutoff=0.6)
-        hint = f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
+        hint = did_you_mean(name, _REGISTRY)
+        hint = f"; {hint}" if hint else ""
         raise BRDFKeyError(
             f"unknown model {name!r}{hint}; known models are {', '.join(available())}"
         ) from None
