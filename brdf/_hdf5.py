@@ -38,6 +38,7 @@ import contextlib
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -207,6 +208,9 @@ def _probe_fork(path: str, budget: int, timeout: float) -> str | None:
             import faulthandler
 
             faulthandler.disable()  # a crash here is the parent's one line, not a dump
+            # SIGALRM's default action ends the child even inside libhdf5, also when the
+            # parent itself was killed before it could kill a hung child
+            signal.alarm(int(timeout) + 2)
             try:
                 msg = {"ok": True, **_h5walk.probe(path, budget)}
             except Refusal as exc:
