@@ -8,7 +8,7 @@ Usage
     python3 scripts/fit_models.py DATA.h5 [--plot front.png] [-o results.json]
                                                      # compare every model on a dataset
 
-Sections (synthetic ground truth; see brdf/fit/synthetic.py for the MERL mapping):
+Sections (synthetic ground truth; see brdf/measure/truth.py for the MERL mapping):
 
 1. recovery: noise-free Lambert + GGX/Beckmann data of the MERL-derived materials
    (three RGB pseudo-bands, per-band albedo and f0), fitted from the defaults; the
@@ -35,7 +35,7 @@ sys.path.insert(0, str(ROOT))
 
 from brdf import models  # noqa: E402
 from brdf.fit import compare, fit  # noqa: E402
-from brdf.fit.synthetic import (  # noqa: E402
+from brdf.measure.truth import (  # noqa: E402
     WAVELENGTHS_RGB,
     lobe_plan,
     material_model,
@@ -134,7 +134,7 @@ def main(argv=None) -> int:
         single = [n for n in models.available() if n != "sum"]
         names = single + [f"lambert+{n}" for n in single if n not in ("lambert", "oren_nayar")]
         comp = compare(names, args.data, args.loss, progress=not args.quiet)
-        print(comp.to_text())
+        print(comp.report())
         if args.plot:
             comp.plot(args.plot)
         summary["comparison"] = comp.to_dict()

@@ -3,7 +3,7 @@
 ``brdf.fit.bayes.sample`` (emcee ensembles started at the least-squares optimum,
 differential-evolution moves, a conductor's Fresnel sampled as Gulbrandsen's
 (r, g), log-roughness) on a GGX conductor (alpha, eta, k all free) data set of
-300 noisy samples (:func:`brdf.fit.synthetic.lobe_plan`, 3 % + 2e-3 sr^-1 noise),
+300 noisy samples (:func:`brdf.measure.truth.lobe_plan`, 3 % + 2e-3 sr^-1 noise),
 32 walkers per ensemble, 4 ensembles, one numba thread.
 
 Figures, all from this one run:
@@ -42,7 +42,7 @@ TRUE = {"alpha": 0.2, "eta": 0.958, "k": 6.69}
 def dataset(n: int = 300, seed: int = 1) -> dict:
     """The GGX conductor data set (dict for :func:`brdf.fit.fit`)."""
     from .. import models
-    from ..fit.synthetic import lobe_plan, noisy
+    from ..measure.truth import lobe_plan, noisy
 
     true = models.create("ggx", **TRUE)
     wi, wo = lobe_plan(n, TRUE["alpha"], seed=seed)
@@ -115,7 +115,7 @@ def _run_record(post, wall=None) -> dict:
 def demo_dataset(n: int = 150, seed: int = 8) -> dict:
     """lambert (16 per-band albedos) + ggx (Schlick) data: the demo's posterior, 19 dims."""
     from .. import models
-    from ..fit.synthetic import lobe_plan, noisy
+    from ..measure.truth import lobe_plan, noisy
 
     wl = np.linspace(400.0, 700.0, 16)
     alb = 0.2 + 0.5 * (wl - 400.0) / 300.0

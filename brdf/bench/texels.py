@@ -41,7 +41,7 @@ FIT_MODEL = {"type": "sum", "components": [{"type": "lambert"},
 def synthetic_texels(nx: int, ny: int, seed: int = 0) -> tuple[dict, np.ndarray]:
     """(data dict with positions, truth (T, 7): albedo[3], alpha, f0[3]) of the module doc."""
     from .. import models
-    from ..fit.synthetic import lobe_plan
+    from ..measure.truth import lobe_plan
 
     rng = np.random.default_rng(seed)
     wi, wo = lobe_plan(N_SAMPLES, 0.2, seed=seed)

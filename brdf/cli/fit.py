@@ -153,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
     for row in failed:
         payload_items.append({"model": row["model"], "failed": row["failed"], "converged": False})
     if comp is not None:
-        summary = comp.to_text()
+        summary = comp.report()
         if args.output:
             summary += f"\nresults stored in {args.output}"
         if args.json:

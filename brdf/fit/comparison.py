@@ -105,7 +105,7 @@ class Comparison:
     def to_json(self, **kw) -> str:
         return json.dumps(self.to_dict(), **kw)
 
-    def to_text(self) -> str:
+    def report(self) -> str:
         """A fixed-width table, sorted by error, Pareto-front models marked ``*``."""
         head = (f"{'':1s} {'model':<28s} {'k':>4s} {self.metric:>11s} {'rel.err':>9s} "
                 f"{'BIC':>12s} {'fit s':>8s} {'eval ns':>9s}  status")
@@ -122,6 +122,24 @@ class Comparison:
         lines.append(f"* Pareto front of ({self.metric}, fit seconds, eval ns/sample); "
                      f"loss {self.loss}")
         return "\n".join(lines)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the comparison, atomically: ``.json`` its :meth:`to_dict`, else HDF5 fits.
+
+        An HDF5 file gets every successful fit as a group ``/fits/<model>`` (each
+        reads back with :func:`brdf.fit.load_result` ``(path, name)``).
+        """
+        path = Path(path)
+        if path.suffix.lower() == ".json":
+            with atomic_path(path) as tmp:
+                tmp.write_text(self.to_json(indent=1))
+            return path
+        ok = [res for res in self.results if res is not None]
+        if not ok:
+            raise BRDFValueError(f"no successful fit to save in {str(path)!r}")
+        for res in ok:
+            res.save(path)
+        return path
 
     def plot(self, path: str | Path) -> Path:
         """PNG: error against evaluation time, marker area ~ fit time, front joined.
@@ -159,13 +177,6 @@ class Comparison:
         ax.legend(fontsize=8)
         fig.tight_layout()
         return save_figure(fig, path)
-
-    def save_json(self, path: str | Path) -> Path:
-        """Write :meth:`to_dict` as JSON, atomically."""
-        path = Path(path)
-        with atomic_path(path) as tmp:
-            tmp.write_text(self.to_json(indent=1))
-        return path
 
 
 def compare(

@@ -238,30 +238,7 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) 
         raise BRDFValueError(f"nan_policy must be one of {NAN_POLICIES}; got {nan_policy!r}")
     if isinstance(data, FitData):
         return data
-    path = None
-    if isinstance(data, (str, os.PathLike)):
-        path = Path(data)
-        data = _open_path(path, n_samples)
-    elif _is_material(data):
-        data = _material_samples(data, n_samples)
-    if _is_table(data):
-        src = _table_samples(data)
-    else:
-        if _get(data, "wi") is None or _get(data, "wo") is None or _get(data, "values") is None:
-            raise BRDFTypeError(
-                "data must be a measurement dataset (attributes wi, wo, values[, sigma, "
-                "wavelengths]), a dict with those keys, a store Table or a path; "
-                f"got {describe(data)}"
-            )
-        src = {k: _get(data, k) for k in ("wi", "wo", "wavelengths", "values", "sigma", "flags")}
-        src["channels"] = tuple(_get(data, "channels", None) or ())
-        src["colour_space"] = _get(data, "colour_space", None)
-        src["quantity"] = _get(data, "quantity", "brdf") or "brdf"
-        src["provenance"] = dict(_get(data, "provenance", None) or {})
-        p = _get(data, "path", None)
-        if path is None and p is not None:
-            path = Path(p)
-
+    src, path = _source(data, n_samples)
     values = as_float_array(src["values"], "data values", finite=False)
     if values.size == 0:
         raise BRDFValueError(f"data is empty: values has shape {values.shape}; a fit needs samples")
@@ -270,13 +247,48 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) 
     n = wi.shape[0]
     if wo.shape[0] != n:
         raise BRDFValueError(f"data wi and wo must have the same length; got {n} and {wo.shape[0]}")
+    wl, values, channels, colour_space = _bands(src, values, n)
+    values, sigma, mask = _usable(values, src, wo, nan_policy)
+    return FitData(wi, wo, wl, values, sigma, mask, path, src["provenance"], channels,
+                   colour_space)
+
+
+def _source(data: Any, n_samples: int) -> tuple[dict, Path | None]:
+    """The raw arrays of ``data`` (path, material, table, dataset or dict) and its path."""
+    path = None
+    if isinstance(data, (str, os.PathLike)):
+        path = Path(data)
+        data = _open_path(path, n_samples)
+    elif _is_material(data):
+        data = _material_samples(data, n_samples)
+    if _is_table(data):
+        return _table_samples(data), path
+    if _get(data, "wi") is None or _get(data, "wo") is None or _get(data, "values") is None:
+        raise BRDFTypeError(
+            "data must be a measurement dataset (attributes wi, wo, values[, sigma, "
+            "wavelengths]), a dict with those keys, a store Table or a path; "
+            f"got {describe(data)}"
+        )
+    src = {k: _get(data, k) for k in ("wi", "wo", "wavelengths", "values", "sigma", "flags")}
+    src["channels"] = tuple(_get(data, "channels", None) or ())
+    src["colour_space"] = _get(data, "colour_space", None)
+    src["quantity"] = _get(data, "quantity", "brdf") or "brdf"
+    src["provenance"] = dict(_get(data, "provenance", None) or {})
+    p = _get(data, "path", None)
+    if path is None and p is not None:
+        path = Path(p)
+    return src, path
+
+
+def _bands(src: dict, values: np.ndarray, n: int) -> tuple:
+    """``(wavelengths or None, values, channels, colour space or None)``, shapes checked."""
     wl = src["wavelengths"]
     channels = tuple(src.get("channels") or ())
-    colour_space = src.get("colour_space")
+    colour_space = None
     if channels:
         from ..materials.rgb import CHANNEL_WAVELENGTHS, DEFAULT_SPACE, check_space
 
-        colour_space = check_space(colour_space or DEFAULT_SPACE)
+        colour_space = check_space(src.get("colour_space") or DEFAULT_SPACE)
         if wl is not None:
             raise BRDFValueError("data give both wavelengths and RGB channels; give one")
         if len(channels) != 3 or values.ndim != 2 or values.shape[1] != 3:
@@ -301,12 +313,21 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) 
                 "band centres (nm) or fit one channel at a time"
             )
         raise BRDFValueError(f"data values must have shape (N,) = ({n},); got {values.shape}")
+    return wl, values, channels, colour_space
+
+
+def _usable(values: np.ndarray, src: dict, wo: np.ndarray, nan_policy: str) -> tuple:
+    """``(values, sigma or None, mask)`` in BRDF units, unusable entries masked out.
+
+    Unusable: NaN/Inf (an error under ``nan_policy="raise"``), saturated (flags) or
+    ``sigma = inf`` (how brdf.measure marks ignored samples).
+    """
     sigma = src["sigma"]
     ignored = np.zeros(values.shape, dtype=bool)
     if sigma is not None:
         sigma = np.broadcast_to(as_float_array(sigma, "data sigma", finite=False), values.shape)
         sigma = np.array(sigma, dtype=float)
-        ignored |= np.isposinf(sigma)  # brdf.measure marks ignored (saturated) samples so
+        ignored |= np.isposinf(sigma)
         sigma[ignored] = 1.0
     flags = src.get("flags")
     if flags is not None:
@@ -319,13 +340,12 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) 
     bad = ~np.isfinite(values)
     if sigma is not None:
         bad |= ~np.isfinite(sigma)
-    if bad.any():
-        if nan_policy == "raise":
-            first = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise BRDFValueError(
-                f"data holds {int(bad.sum())} NaN/Inf value(s) or sigma, the first at index "
-                f"{first}; pass nan_policy='omit' to leave them out of the fit"
-            )
+    if bad.any() and nan_policy == "raise":
+        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise BRDFValueError(
+            f"data holds {int(bad.sum())} NaN/Inf value(s) or sigma, the first at index "
+            f"{first}; pass nan_policy='omit' to leave them out of the fit"
+        )
     mask = ~bad & ~ignored
     if not mask.any():
         raise BRDFValueError(
@@ -341,8 +361,7 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) 
     values = np.where(mask, values, 0.0)
     if sigma is not None:
         sigma = np.where(mask, sigma, 1.0)
-    return FitData(wi, wo, wl, values, sigma, mask, path, src["provenance"], channels,
-                   colour_space if channels else None)
+    return values, sigma, mask
 
 
 def _is_material(data: Any) -> bool:

@@ -17,6 +17,8 @@ provenance), :func:`generate` also writes it to HDF5.
 - :mod:`brdf.measure.noise`        shot/read/dark/gain/stray/saturation
 - :mod:`brdf.measure.campaign`     :func:`simulate`, :func:`generate`
 - :mod:`brdf.measure.specs`        text specs (degrees) for the CLI and scripts
+- :mod:`brdf.measure.truth`        ground truth for recovery tests and benchmarks (MERL-fit
+                                   materials, lobe-dense pair plans, Gaussian noise)
 """
 
 from . import plans

@@ -19,7 +19,7 @@ from brdf import measure, models
 from brdf.cli import main
 from brdf.fit import fit
 from brdf.fit.diagnose import lobe_hwhm
-from brdf.fit.synthetic import lobe_plan, noisy
+from brdf.measure.truth import lobe_plan, noisy
 from brdf.measure.specs import plan_from_spec
 
 

@@ -10,7 +10,7 @@ import pytest
 from brdf import measure, models
 from brdf.cli import main
 from brdf.fit import load_result
-from brdf.fit.synthetic import lobe_plan, noisy
+from brdf.measure.truth import lobe_plan, noisy
 
 KEYS = {"model", "params", "stderr", "metrics", "fit_seconds", "eval_ns_per_sample", "converged"}
 

@@ -13,9 +13,9 @@ from hypothesis.extra.numpy import arrays
 
 from brdf import models
 from brdf.errors import BRDFValueError
-from brdf.fit import compare
+from brdf.fit import compare, load_result
 from brdf.fit.comparison import pareto_front
-from brdf.fit.synthetic import lobe_plan, noisy
+from brdf.measure.truth import lobe_plan, noisy
 
 
 def brute_front(p):
@@ -62,14 +62,19 @@ def test_true_model_wins_and_front_is_consistent(comparison):
 
 
 def test_outputs(comparison, tmp_path):
-    text = comparison.to_text()
+    text = comparison.report()
     assert "Pareto front" in text and "lambert+ggx" in text and "eval ns" in text
     d = json.loads(comparison.to_json())
     assert d["metric"] == "rmse" and len(d["fits"]) == 3 and d["front"] == comparison.front
     png = comparison.plot(tmp_path / "front.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    js = comparison.save_json(tmp_path / "front.json")
+    js = comparison.save(tmp_path / "front.json")
     assert json.loads(js.read_text())["rows"][0]["model"] == "lambert"
+    h5 = comparison.save(tmp_path / "fits.h5")
+    back = load_result(h5, "lambert+ggx")
+    best = comparison.results[1]
+    assert back.labels == best.labels
+    np.testing.assert_array_equal(back.theta, best.theta)
 
 
 def test_failed_fit_is_recorded_not_raised():

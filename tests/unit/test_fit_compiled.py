@@ -11,7 +11,7 @@ from brdf.errors import BRDFValueError
 from brdf.fit import compiled
 from brdf.fit.data import as_fit_data
 from brdf.fit.layout import Layout
-from brdf.fit.synthetic import lobe_plan, noisy
+from brdf.measure.truth import lobe_plan, noisy
 
 WL = np.array([450.0, 550.0, 650.0])
 

@@ -15,7 +15,7 @@ import pytest
 
 from brdf import models
 from brdf.fit import fit
-from brdf.fit.synthetic import lobe_plan, noisy
+from brdf.measure.truth import lobe_plan, noisy
 
 
 @pytest.mark.slow

@@ -12,7 +12,7 @@ from brdf.errors import BRDFValueError
 from brdf.fit import fit
 from brdf.fit.data import as_fit_data
 from brdf.fit.losses import LOSSES, check_loss, metrics, residuals
-from brdf.fit.synthetic import lobe_plan, noisy
+from brdf.measure.truth import lobe_plan, noisy
 from brdf.fit.uncertainty import information_criteria
 from tests.conftest import random_hemisphere
 

@@ -2,7 +2,7 @@
 
 Ground truth: hand-picked stiff cases and "real-looking" materials drawn from the
 published MERL ABC fits (../shared/data/fits, mapped to Lambert + GGX/Beckmann as
-documented in brdf.fit.synthetic).
+documented in brdf.measure.truth).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from brdf import models
 from brdf.fit import fit
-from brdf.fit.synthetic import WAVELENGTHS_RGB, lobe_plan, material_model, merl_materials
+from brdf.measure.truth import WAVELENGTHS_RGB, lobe_plan, material_model, merl_materials
 
 ABC = "fits/merl_abc_low2012_from_dj_brdf.csv"
 
@@ -173,7 +173,7 @@ def test_store_table_in_memory_and_on_disk(tmp_path):
 def test_sparse_jacobian_path_equals_dense():
     """Per-band problems with many bands use a sparse Jacobian (LSMR); same optimum and
     standard errors (normal-matrix route) as the dense Jacobian with exact SVD steps."""
-    from brdf.fit.synthetic import noisy
+    from brdf.measure.truth import noisy
 
     wl = np.linspace(400.0, 700.0, 8)
     true = models.create("lambert", albedo=np.linspace(0.1, 0.8, 8)) + models.create(

@@ -12,7 +12,7 @@ import pytest
 from brdf import measure, models
 from brdf.errors import BRDFFormatError, BRDFKeyError, BRDFValueError
 from brdf.fit import fit, load_result
-from brdf.fit.synthetic import lobe_plan, noisy
+from brdf.measure.truth import lobe_plan, noisy
 
 REQUIRED = ("model", "params", "stderr", "metrics", "fit_seconds", "eval_ns_per_sample",
             "converged")
