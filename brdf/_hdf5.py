@@ -460,6 +460,30 @@ def create_dataset(group, name: str, data=None, **kw):
     return group.create_dataset(name, data=data, **kw)
 
 
+_NETCDF_DIM_ONLY = "This is a netCDF dimension but not a netCDF variable."
+
+
+def name_dimensions(group, dataset, dims: tuple[str, ...], coords: dict | None = None) -> None:
+    """Attach netCDF-4 dimension scales so xarray (h5netcdf) sees ``dims`` by name.
+
+    ``coords`` maps a dimension to its coordinate values (a coordinate variable named as
+    the dimension); a dimension without one gets netCDF's bare dimension scale (no data
+    stored).  Scales already in ``group`` are reused, so datasets share their dimensions.
+    """
+    coords = coords or {}
+    for k, dim in enumerate(dims):
+        n = dataset.shape[k]
+        if dim in group:
+            scale = group[dim]
+        elif dim in coords:
+            scale = create_dataset(group, dim, data=np.asarray(coords[dim], dtype=float))
+            scale.make_scale(dim)
+        else:
+            scale = group.create_dataset(dim, shape=(n,), dtype="f4")
+            scale.make_scale(f"{_NETCDF_DIM_ONLY}{n:10d}")
+        dataset.dims[k].attach_scale(scale)
+
+
 def read(dataset, label: str, selection: Any = ()):
     """``dataset[selection]``, with a checksum mismatch or a corrupt chunk as one line."""
     try:

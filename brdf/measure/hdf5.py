@@ -47,9 +47,12 @@ def write(ds: Dataset, path: str | os.PathLike) -> Path:
         else:  # HDF5 attributes are limited to 64 KiB: large records go in a dataset
             f.create_dataset("provenance", data=text, dtype=h5py.string_dtype())
 
+        coords = {} if ds.wavelengths is None else {"wavelength": ds.wavelengths}
+
         def put(name, data, units, dim, **kw):
             d = _hdf5.create_dataset(f, name, data=data, **kw)
             d.attrs.update(units=units, dims=dim)
+            _hdf5.name_dimensions(f, d, tuple(dim.split(",")), coords)  # xarray by name
 
         frame = "unit vector x,y,z in the local frame (+z normal)"
         put("wi", ds.wi, frame, "sample,xyz")

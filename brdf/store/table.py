@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -444,8 +444,14 @@ class Table:
         return auto_reduce(self, tol)
 
 
-def check_axes(axes: Sequence[Axis], symmetry: dict | None = None):
-    """Validate a table's axes and declared symmetry; returns (axes, axis_set, symmetry)."""
+def check_axes(axes: Sequence[Axis] | Mapping[str, Any], symmetry: dict | None = None):
+    """Validate a table's axes and declared symmetry; returns (axes, axis_set, symmetry).
+
+    ``axes`` is a sequence of :class:`Axis` or a mapping ``{name: coordinates}`` in axis
+    order (each item becomes ``Axis(name, coordinates)`` with its default units).
+    """
+    if isinstance(axes, Mapping) and axes:
+        axes = [a if isinstance(a, Axis) else Axis(name, a) for name, a in axes.items()]
     if isinstance(axes, Axis) or not isinstance(axes, Sequence) or not axes:
         raise BRDFTypeError(f"axes must be a non-empty sequence of Axis; got {describe(axes)}")
     for a in axes:
