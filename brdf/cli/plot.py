@@ -79,8 +79,9 @@ def run(args: argparse.Namespace) -> int:
                   wavelengths=parse_grid(args.wavelengths), exposure=args.exposure,
                   tonemap=args.tonemap)
     de = result["dE00"] or {}
-    stats = "; ".join(f"{n}: dE00 median {s['median']:.3g}, p95 {s['p95']:.3g}, "
-                      f"max {s['max']:.3g}" for n, s in de.items())
+    stats = "; ".join(f"{n}: dE00 over {s['pixels']} lit sphere pixels median "
+                      f"{s['median']:.3g}, p95 {s['p95']:.3g}, max {s['max']:.3g}"
+                      for n, s in de.items())
     summary = (f"plotted {len(mats)} material(s) at θi = "
                f"{', '.join(f'{t:g}' for t in theta_deg)} deg -> {', '.join(result['paths'])}"
                + (f" ({stats})" if stats else ""))

@@ -146,16 +146,11 @@ def parse_grid(text: str):
 
 
 def image_delta_e00(a, b) -> dict:
-    """CIEDE2000 statistics between two renders of one scene, over the pixels either lights
-    (relative to the scene's white)."""
-    from ..plots.spheres import de_stats
-    from ..render.pipeline import delta_e00
+    """CIEDE2000 statistics between two renders of one scene (RenderReports), over the
+    pixels :func:`brdf.render.compare_renders` compares (the object's lit pixels)."""
+    from ..render import compare_renders
 
-    xa, xb = a.xyz.reshape(-1, 3), b.xyz.reshape(-1, 3)
-    lit = (xa[:, 1] > 0) | (xb[:, 1] > 0)
-    if not lit.any():
-        return {"median": 0.0, "p95": 0.0, "max": 0.0, "pixels": 0}
-    return de_stats(delta_e00(xa[lit], xb[lit], a.white_xyz))
+    return compare_renders(a, b).stats
 
 
 def run(args: argparse.Namespace) -> int:
@@ -194,8 +189,9 @@ def run(args: argparse.Namespace) -> int:
                                plan=not args.no_plan, compare_full=False, progress=False)
         payload["dE00_vs_reference"] = de = image_delta_e00(report, ref_report)
         payload["reference"] = args.reference
-        versus = (f", dE00 vs {Path(args.reference).name}: median {de['median']:.3g}, "
-                  f"p95 {de['p95']:.3g}, max {de['max']:.3g}")
+        versus = (f", dE00 vs {Path(args.reference).name} over {de['pixels']} lit object "
+                  f"pixels: median {de['median']:.3g}, p95 {de['p95']:.3g}, "
+                  f"max {de['max']:.3g}")
     payload["size"] = [width, height]
     payload["wavelengths_used"] = report.wavelengths_used.tolist()
     de = report.dE00_vs_full

@@ -4,9 +4,10 @@ Each material is rendered by :func:`brdf.render.render` in the CLI's scene (a un
 filling the frame, orthographic camera on +z, :func:`brdf.render.default_scene`) under the
 same lights.  The per-pixel CIEDE2000 between the measured render and a fit's render is
 colour-science's ``delta_E(method="CIE 2000")`` on Lab relative to the scene's white (a
-white diffuser facing the lights, Y = 1), through :func:`brdf.render.delta_e00`; its
-median, 95th percentile and maximum are taken over the sphere's pixels (the background is
-left out).
+white diffuser facing the lights, Y = 1), by :func:`brdf.render.compare_renders`, as
+``brdf render --reference`` takes it: its median, 95th percentile and maximum are over the
+sphere's pixels that a light (or the ambient term) reaches (:data:`brdf.render.compare.PIXELS`;
+the unlit side and the background are left out).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import BRDFValueError
+from ..render.compare import de_stats
 
 __all__ = ["SphereComparison", "compare_on_sphere", "sphere_figure", "de_stats"]
 
@@ -27,22 +29,12 @@ class SphereComparison:
     names: list
     rgb: list = field(repr=False)
     xyz: list = field(repr=False)
-    mask: np.ndarray = field(repr=False)  # (H, W) bool: the sphere's pixels
+    mask: np.ndarray = field(repr=False)  # (H, W) bool: the pixels compared (lit sphere)
     white_xyz: np.ndarray = field(repr=False)
-    de00: list = field(repr=False)  # one (H, W) map per fit (NaN off the sphere)
+    de00: list = field(repr=False)  # one (H, W) map per fit (NaN off the compared pixels)
     stats: list = field(default_factory=list)  # one dict per fit
     lights: list = field(default_factory=list)
     seconds: float = 0.0
-
-
-def de_stats(de: np.ndarray) -> dict:
-    """median / p95 / max (and the pixel count) of the finite values of a dE00 map."""
-    v = np.asarray(de, float)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return {"median": float("nan"), "p95": float("nan"), "max": float("nan"), "pixels": 0}
-    return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)),
-            "max": float(v.max()), "pixels": int(v.size)}
 
 
 def compare_on_sphere(materials, lights, *, names=None, width: int = 128, height: int = 128,
@@ -67,32 +59,23 @@ def compare_on_sphere(materials, lights, *, names=None, width: int = 128, height
     """
     import time
 
-    from ..render import default_scene, delta_e00, render
-    from ..render.intersect import intersect
+    from ..render import compare_renders, default_scene, render
 
     materials = list(materials)
     if not materials:
         raise BRDFValueError("materials must name at least one material")
     names = list(names) if names is not None else [f"material {k}" for k in range(len(materials))]
     t0 = time.perf_counter()
-    rgbs, xyzs, white = [], [], None
+    reports, rgbs = [], []
     for m in materials:
         scene = default_scene(m, lights, ambient=ambient, width=width, height=height)
         img, rep = render(scene, wavelengths=wavelengths, space="linear Rec.709")
         rgbs.append(img)
-        xyzs.append(rep.xyz)
-        white = rep.white_xyz
-    hits = intersect(scene, *scene.camera.rays(width, height))
-    mask = np.zeros(width * height, bool)
-    mask[hits.pixel] = True
-    mask = mask.reshape(height, width)
-    maps, stats = [], []
-    for xyz in xyzs[1:]:
-        de = np.full((height, width), np.nan)
-        if white[1] > 0:
-            de[mask] = delta_e00(xyzs[0][mask], xyz[mask], white)
-        maps.append(de)
-        stats.append(de_stats(de))
+        reports.append(rep)
+    cmps = [compare_renders(reports[0], rep) for rep in reports[1:]]
+    maps, stats = [c.de00 for c in cmps], [c.stats for c in cmps]
+    mask, white = reports[0].lit, reports[0].white_xyz
+    xyzs = [rep.xyz for rep in reports]
     return SphereComparison(names, rgbs, xyzs, mask, np.asarray(white), maps, stats,
                             [li.describe() for li in lights], time.perf_counter() - t0)
 
@@ -124,8 +107,8 @@ def sphere_figure(cmp: SphereComparison, *, exposure: float = 0.0, tonemap: str 
         ax = fig.add_subplot(rows, cols, r * cols + 3)
         im = ax.imshow(np.ma.masked_invalid(cmp.de00[r]), cmap="magma", vmin=0.0, vmax=vmax)
         s = cmp.stats[r]
-        ax.set_title(f"ΔE00 median {s['median']:.2f}, p95 {s['p95']:.2f}, "
-                     f"max {s['max']:.2f}", fontsize=9)
+        ax.set_title(f"ΔE00 over {s['pixels']} lit pixels: median {s['median']:.2f}, "
+                     f"p95 {s['p95']:.2f}, max {s['max']:.2f}", fontsize=9)
         ax.set_axis_off()
         fig.colorbar(im, ax=ax, shrink=0.8, label="ΔE00 (CIEDE2000)")
     lights = ", ".join(f"{li['spectrum']} ({li['type']})" for li in cmp.lights)

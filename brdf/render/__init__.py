@@ -12,6 +12,7 @@ Public entry point: :func:`render`.
 from __future__ import annotations
 
 from .camera import OrthographicCamera, PerspectiveCamera
+from .compare import ImageComparison, compare_images, compare_renders
 from .images import (
     read_exr,
     read_spectral_exr,
@@ -30,6 +31,9 @@ __all__ = [
     "DEFAULT_WAVELENGTHS",
     "default_scene",
     "delta_e00",
+    "compare_renders",
+    "compare_images",
+    "ImageComparison",
     "Scene",
     "Sphere",
     "Plane",

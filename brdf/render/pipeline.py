@@ -27,7 +27,9 @@ class RenderReport:
     """What a render did: sizes, the plan's decisions, timings and errors.
 
     ``xyz`` (H, W, 3) is the image before the RGB conversion; ``spectral`` the
-    band-sampled radiance cube (H, W, L) on ``wavelengths_used`` when asked for.
+    band-sampled radiance cube (H, W, L) on ``wavelengths_used`` when asked for; ``lit``
+    (H, W) bool the object pixels some light (or the ambient term) lights, the pixels
+    two renders are compared on (:mod:`brdf.render.compare`).
     """
 
     size: tuple[int, int]
@@ -46,6 +48,7 @@ class RenderReport:
     seconds_full: float | None = None
     dE00_vs_full: dict | None = None
     timings: dict = field(default_factory=dict)
+    lit: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def time_saved(self) -> float | None:
@@ -264,6 +267,8 @@ def render(scene: Scene, *, wavelengths=None, observer: str = "CIE 1931 2",
     pl, xyz_hits, cube, times = _shade_once(scene, hits, wl, prune=plan, progress=bar, **opts)
     xyz = np.zeros((h * w, 3))
     xyz[hits.pixel] = xyz_hits
+    lit = np.zeros(h * w, dtype=bool)
+    lit[hits.pixel] = pl.lit
     rgb = _to_rgb(xyz, space, white_balance, adaptation, pl)
     seconds = time.perf_counter() - t0
     if bar is not None:
@@ -274,7 +279,7 @@ def render(scene: Scene, *, wavelengths=None, observer: str = "CIE 1931 2",
         seconds=seconds, observer=observer, space=space, white_balance=white_balance,
         white_xyz=pl.white_xyz, xyz=xyz.reshape(h, w, 3),
         lights_all=[li.describe() for li in scene.lights],
-        timings={"intersect": t_hit, **times})
+        timings={"intersect": t_hit, **times}, lit=lit.reshape(h, w))
     if spectral:
         full = np.zeros((h * w, pl.wavelengths.size))
         full[hits.pixel] = cube

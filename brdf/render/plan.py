@@ -70,6 +70,7 @@ class Plan:
     white_xyz: np.ndarray  # XYZ of a white diffuser facing every light (and ambient)
     observer: str
     left_out: list = field(default_factory=list)
+    lit: np.ndarray | None = None  # (M,) visible points some light (or the ambient) lights
 
     @property
     def band_mask(self) -> np.ndarray:
@@ -136,69 +137,119 @@ def make_plan(scene: Scene, hits: Hits, wavelengths: np.ndarray, *, observer: st
     check_in_range(band_tol, "band_tol", 0.0, 1.0, hi_open=True)
     wl = np.asarray(wavelengths, dtype=float)
     left_out: list[dict] = []
-    wo_z = to_local(hits, hits.wo)[:, 2] if len(hits) else np.zeros(0)
+    lights, lit = _candidate_lights(scene, hits, wl, observer, shadows, prune, left_out)
+    if prune and lights:
+        lights = _drop_weak_lights(lights, hits, scene.ambient, light_tol, left_out)
+    use_amb = _ambient_in_use(scene.ambient, prune, left_out)
+    if use_amb:
+        lit[:] = True
+    keep = (_significant_bands(lights, scene.ambient if use_amb else None, wl, band_tol,
+                               observer, left_out)
+            if prune else np.ones(wl.size, dtype=bool))
+    kept = wl[keep]
+    _weights_on(lights, kept, observer)
+    amb_xyz, amb_spec = (_ambient_terms(scene.ambient, kept, observer)
+                         if use_amb and kept.size else (None, None))
+    materials = _materials(scene, hits, lights, kept, prune, left_out)
+    return Plan(wavelengths=kept, all_wavelengths=wl, lights=lights, materials=materials,
+                ambient_xyz=amb_xyz, ambient_spectrum=amb_spec,
+                white_xyz=_scene_white(scene, use_amb, observer), observer=observer,
+                left_out=left_out, lit=lit)
 
+
+def _candidate_lights(scene: Scene, hits: Hits, wl: np.ndarray, observer: str, shadows: bool,
+                      prune: bool, left_out: list) -> tuple[list, np.ndarray]:
+    """The lights worth shading (all of them unless ``prune``) and the points lit (M,).
+
+    With ``prune``, a light of zero intensity, zero visible energy or lighting no visible
+    point facing the camera is left out (noted in ``left_out``).  The lit points are
+    those any light of non-zero intensity and visible energy reaches, either way.
+    """
+    wo_z = to_local(hits, hits.wo)[:, 2] if len(hits) else np.zeros(0)
+    lit = np.zeros(len(hits), dtype=bool)
     candidates = []
     for j, light in enumerate(scene.lights):
         w = light_weights(light.spectrum, wl, observer)
+        visible = light.intensity != 0.0 and bool(np.any(w))
         if prune and light.intensity == 0.0:
             left_out.append({"what": "light", "name": light.name, "index": j,
                              "why": "zero intensity"})
             continue
-        if prune and not np.any(w):
+        if prune and not visible:
             left_out.append({"what": "light", "name": light.name, "index": j,
                              "why": "zero visible energy (light x CMF is 0)"})
             continue
         mask, wi, g = lit_mask(scene, hits, light, wo_z, shadows)
-        lit = bool(np.any(mask))
-        if prune and not lit:
+        reaches = bool(np.any(mask))
+        if visible:
+            lit |= mask
+        if prune and not reaches:
             left_out.append({"what": "light", "name": light.name, "index": j,
                              "why": "lights no visible point facing the camera"})
             continue
-        bound = light.intensity * (float(np.max(g[mask])) if lit else 1.0)
+        bound = light.intensity * (float(np.max(g[mask])) if reaches else 1.0)
         candidates.append(PlannedLight(light, j, light.intensity, w, np.zeros(0), bound,
                                        mask, wi, g))
-    lights = candidates
-    if prune and candidates:
-        lights = _drop_weak_lights(candidates, hits, scene.ambient, light_tol, left_out)
+    return candidates, lit
 
-    amb = scene.ambient
-    use_amb = amb is not None and amb.intensity > 0.0
-    if amb is not None and not use_amb and prune:
+
+def _ambient_in_use(amb, prune: bool, left_out: list) -> bool:
+    """Whether the ambient term is shaded (non-zero intensity); a zero one is noted."""
+    use = amb is not None and amb.intensity > 0.0
+    if amb is not None and not use and prune:
         left_out.append({"what": "ambient", "name": amb.name, "why": "zero intensity"})
+    return use
 
-    keep = np.ones(wl.size, dtype=bool)
-    if prune:
-        import spectra
 
-        spds = [c.light.spectrum for c in lights] + ([amb.spectrum] if use_amb else [])
-        keep = (spectra.significant_bands(spds, wl, tol=band_tol, observer=observer)
-                if spds else np.zeros(wl.size, dtype=bool))
-        if not keep.all():
-            gone = wl[~keep]
-            left_out.append({"what": "bands", "count": int(gone.size),
-                             "wavelengths": gone.tolist(),
-                             "why": f"every light x CMF carries <= band_tol ({band_tol:g}) of "
-                                    f"its white's tristimulus there (spectra.significant_bands)"})
-    kept = wl[keep]
+def _significant_bands(lights: list, amb, wl: np.ndarray, band_tol: float, observer: str,
+                       left_out: list) -> np.ndarray:
+    """(L,) bool: the bands some kept light (or the ambient) x CMF needs; the rest noted."""
+    import spectra
+
+    spds = [c.light.spectrum for c in lights] + ([amb.spectrum] if amb is not None else [])
+    keep = (spectra.significant_bands(spds, wl, tol=band_tol, observer=observer)
+            if spds else np.zeros(wl.size, dtype=bool))
+    if not keep.all():
+        gone = wl[~keep]
+        left_out.append({"what": "bands", "count": int(gone.size),
+                         "wavelengths": gone.tolist(),
+                         "why": f"every light x CMF carries <= band_tol ({band_tol:g}) of "
+                                f"its white's tristimulus there (spectra.significant_bands)"})
+    return keep
+
+
+def _weights_on(lights: list, kept: np.ndarray, observer: str) -> None:
+    """Rebuild each kept light's weights and band spectrum on the kept grid (in place).
+
+    The reflectance there is interpolated (and held at the end values) over the left-out
+    bands instead of being set to 0.
+    """
     for c in lights:
-        # weights rebuilt on the kept grid: the reflectance there is interpolated (and held
-        # at the end values) over the left-out bands instead of being set to 0
-        c.weights = light_weights(c.light.spectrum, kept, observer) if kept.size else \
-            np.zeros((0, 3))
+        c.weights = (light_weights(c.light.spectrum, kept, observer) if kept.size
+                     else np.zeros((0, 3)))
         c.spectrum = _normalised_spectrum(c.light.spectrum, kept, observer)
-    amb_xyz = amb_spec = None
-    if use_amb and kept.size:
-        ka = amb.ka if isinstance(amb.ka, (int, float)) else amb.ka.interp(kept)
-        ka_ia = np.broadcast_to(amb.intensity * np.asarray(ka, dtype=float), kept.shape)
-        amb_xyz = ka_ia @ light_weights(amb.spectrum, kept, observer)
-        amb_spec = ka_ia * _normalised_spectrum(amb.spectrum, kept, observer)
 
+
+def _ambient_terms(amb, kept: np.ndarray, observer: str) -> tuple[np.ndarray, np.ndarray]:
+    """The ambient term's constant XYZ (3,) and band spectrum (L,) on the kept grid."""
+    ka = amb.ka if isinstance(amb.ka, (int, float)) else amb.ka.interp(kept)
+    ka_ia = np.broadcast_to(amb.intensity * np.asarray(ka, dtype=float), kept.shape)
+    return (ka_ia @ light_weights(amb.spectrum, kept, observer),
+            ka_ia * _normalised_spectrum(amb.spectrum, kept, observer))
+
+
+def _scene_white(scene: Scene, use_amb: bool, observer: str) -> np.ndarray:
+    """XYZ of a white diffuser facing every light (and the ambient term)."""
     white = sum((_white(li.spectrum, observer) * li.intensity for li in scene.lights),
                 np.zeros(3))
     if use_amb:
-        white = white + _white(amb.spectrum, observer) * amb.intensity
+        white = white + _white(scene.ambient.spectrum, observer) * scene.ambient.intensity
+    return white
 
+
+def _materials(scene: Scene, hits: Hits, lights: list, kept: np.ndarray, prune: bool,
+               left_out: list) -> list:
+    """The scene's materials as the shading evaluates them (reduced when ``prune``)."""
     materials = []
     for k, mat in enumerate(scene.materials()):
         mat = as_material(mat, f"scene material {k}")
@@ -210,9 +261,7 @@ def make_plan(scene: Scene, hits: Hits, wavelengths: np.ndarray, *, observer: st
                 note.setdefault("material", k)
                 left_out.append(note)
         materials.append(mat)
-    return Plan(wavelengths=kept, all_wavelengths=wl, lights=lights, materials=materials,
-                ambient_xyz=amb_xyz, ambient_spectrum=amb_spec, white_xyz=white,
-                observer=observer, left_out=left_out)
+    return materials
 
 
 def _irradiance_y(c: PlannedLight, hits: Hits) -> np.ndarray:
