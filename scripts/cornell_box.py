@@ -92,7 +92,7 @@ def run(args) -> int:
     from brdf.render import DirectionalLight, write_exr, write_png
 
     t_start = time.perf_counter()
-    bsdf, needs_rgb, notes = material_bsdf(args.material)
+    bsdf, needs_rgb, notes = material_bsdf(args.material, args.variant or "scalar_spectral")
     variant = args.variant or ("scalar_rgb" if needs_rgb else "scalar_spectral")
     spectra_ = cornell_spectra(args.spectra)
     # the check's light: the box light's spectrum in a spectral variant; D65 in RGB (where

@@ -115,71 +115,14 @@ def emission(spd, factor: float, rgb: bool) -> dict:
     return spectrum_dict(spd, factor * _y_scale(spd))
 
 
-#: the wavelength range (nm) Mitsuba's spectral variants sample
-MITSUBA_RANGE = (360.0, 830.0)
-
-
-def _hold_ends(node) -> bool:
-    """Extend every sampled spectrum of a BSDF dict with its end values to MITSUBA_RANGE.
-
-    The toolkit holds a sampled material's end bands outside them (``brdf.materials.bands``,
-    the store's "clamp" rule); a Mitsuba irregular spectrum is 0 there.  Measured: a
-    450/550/650 nm fit under the Cornell light read 1.6 % low in Y (4.2 % in X) in
-    Mitsuba without this, within the noise with it.  Returns whether anything changed.
-    """
-    changed = False
-    if isinstance(node, dict):
-        if node.get("type") == "spectrum" and isinstance(node.get("value"), list):
-            v = node["value"]
-            lo, hi = MITSUBA_RANGE
-            if v and v[0][0] > lo:
-                v.insert(0, (lo, v[0][1]))
-                changed = True
-            if v and v[-1][0] < hi:
-                v.append((hi, v[-1][1]))
-                changed = True
-        for child in node.values():
-            changed |= _hold_ends(child)
-    return changed
-
-
-#: BSDF parameters that are indices of refraction, not reflectances
-_IOR_KEYS = ("eta", "k", "int_ior", "ext_ior")
-
-
-def _rgb_ior_as_spectra(node) -> bool:
-    """Per-channel indices (``eta``, ``k`` as ``rgb``) -> spectra through the channels' wavelengths.
-
-    An RGB fit evaluates its model per channel at the channel's nominal wavelength
-    (:data:`brdf.materials.rgb.CHANNEL_WAVELENGTHS`); Mitsuba's spectral variants upsample
-    an ``rgb`` value as if it were a colour, which for an index of refraction (1.8-2.0, out
-    of [0, 1]) is another material.  Measured on the satin_rosaline lambert+ggx fit under
-    the Cornell light: Y rms difference 8.7 % (noise 0.37 %) as ``rgb``, 0.60 % (noise
-    0.41 %) as spectra.  Returns whether anything changed.
-    """
-    from ..materials.rgb import CHANNEL_WAVELENGTHS
-
-    changed = False
-    if isinstance(node, dict):
-        for key, child in node.items():
-            if key in _IOR_KEYS and isinstance(child, dict) and child.get("type") == "rgb":
-                pts = sorted(zip(CHANNEL_WAVELENGTHS, child["value"], strict=True))
-                node[key] = {"type": "spectrum",
-                             "value": [(float(w), float(v)) for w, v in pts]}
-                changed = True
-            else:
-                changed |= _rgb_ior_as_spectra(child)
-    return changed
-
-
-def material_bsdf(spec: Any) -> tuple[dict, bool, list]:
+def material_bsdf(spec: Any, variant: str = "scalar_spectral") -> tuple[dict, bool, list]:
     """(Mitsuba BSDF dict, needs an RGB variant, notes) for a material spec.
 
-    The material (:func:`brdf.materials.load`) is exported by
-    :func:`brdf.io.mitsuba_export.to_mitsuba_dict` (approximate mappings allowed and listed
-    in ``notes``); an RGL file becomes Mitsuba's ``measured`` plugin, which reads RGB files
-    in RGB variants only.  Sampled spectra are held at their end values to
-    :data:`MITSUBA_RANGE` (:func:`_hold_ends`).
+    The material (:func:`brdf.materials.load`) is exported for ``variant`` by
+    :func:`brdf.io.mitsuba_export.to_mitsuba_dict` (approximate mappings allowed; they and
+    the exporter's hand-overs, such as per-channel eta/k as spectra in a spectral variant
+    and sampled spectra held at their ends, are listed in ``notes``); an RGL file becomes
+    Mitsuba's ``measured`` plugin, which reads RGB files in RGB variants only.
     """
     import warnings
 
@@ -191,24 +134,14 @@ def material_bsdf(spec: Any) -> tuple[dict, bool, list]:
     try:
         with warnings.catch_warnings():  # the approximations are returned, not warned
             warnings.simplefilter("ignore", BRDFWarning)
-            out = to_mitsuba_dict(material, strict=False, keep_notes=True)
+            out = to_mitsuba_dict(material, strict=False, keep_notes=True, variant=variant)
     except BRDFTypeError as exc:
         raise BRDFValueError(f"material {str(spec)!r}: no Mitsuba 3 equivalent ({exc})") from None
-    notes = list(out.pop("_approximations", []))
+    notes = list(out.pop("_approximations", [])) + list(out.pop("_conversions", []))
     needs_rgb = out.get("type") == "measured" and material.traits.is_rgb
     if out.get("type") == "measured":
         notes.append("measured file -> Mitsuba's measured plugin"
                      + (" (RGB data: an RGB variant)" if needs_rgb else ""))
-    if _rgb_ior_as_spectra(out):
-        notes.append("per-channel eta/k handed over as spectra through the channels' "
-                     "wavelengths (not as rgb colours)")
-    if _hold_ends(out):
-        notes.append(f"sampled spectra held at their end values out to "
-                     f"{MITSUBA_RANGE[0]:g}-{MITSUBA_RANGE[1]:g} nm "
-                     "(Mitsuba's irregular spectra are 0 outside their samples)")
-    if material.traits.is_rgb and out.get("type") != "measured":
-        notes.append("RGB parameters: Mitsuba upsamples them with its own method "
-                     "(Jakob-Hanika 2019), the toolkit with Mallett-Yuksel 2019")
     return out, needs_rgb, notes
 
 
@@ -343,7 +276,7 @@ def compare_direct(spec: Any, light, *, width: int = 64, height: int = 64, spp: 
     """
     from ..materials import load
 
-    bsdf, needs_rgb, notes = material_bsdf(spec)
+    bsdf, needs_rgb, notes = material_bsdf(spec, variant or "scalar_spectral")
     variant = variant or ("scalar_rgb" if needs_rgb else "scalar_spectral")
     rgb = "rgb" in variant
     if needs_rgb and not rgb:

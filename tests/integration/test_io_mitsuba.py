@@ -132,3 +132,44 @@ def test_approximate_mappings_need_consent():
                            wavelengths=[400, 500, 600, 700])
     assert spec["reflectance"]["type"] == "spectrum"
     assert mi.load_dict(spec) is not None
+
+
+def test_an_rgb_fitted_conductor_agrees_with_mitsuba_in_rgb_and_spectral_variants(tmp_path):
+    """eta/k of RGB channels: rgb for an RGB variant, spectra for a spectral one; each
+    evaluated by Mitsuba in its variant equals our eval (per channel; at the channels'
+    wavelengths in the spectral variant), measured by brdf.io.mitsuba_check."""
+    from brdf.io.mitsuba_check import export_error
+    from brdf.materials.adapters import FittedMaterial
+    from brdf.materials.rgb import CHANNEL_WAVELENGTHS
+
+    fit = FittedMaterial(models.create("ggx", alpha=0.2, fresnel="conductor",
+                                       eta=[0.2, 0.9, 1.1], k=[3.5, 2.6, 2.3],
+                                       shadowing="separable"), channels=("R", "G", "B"))
+    for variant in ("scalar_rgb", "scalar_spectral"):
+        d = to_mitsuba_dict(fit, variant=variant)
+        err = export_error(fit, d, variant=variant, n=60)
+        assert err["measured"] and err["max_rel"] < 1e-5, (variant, err)
+    spectral = to_mitsuba_dict(fit, variant="scalar_spectral", keep_notes=True)
+    assert spectral["eta"]["type"] == "spectrum"
+    assert [w for w, _ in spectral["eta"]["value"]] == [360.0, *sorted(CHANNEL_WAVELENGTHS),
+                                                         830.0]
+    assert any("eta/k" in n for n in spectral["_conversions"])
+    # why: the rgb hand-over read by a spectral variant is another conductor
+    wrong = export_error(fit, to_mitsuba_dict(fit), variant="scalar_spectral", n=30)
+    assert wrong["median_rel"] > 0.1
+    # the XML written for a spectral variant loads there and evaluates as the dict
+    mi.set_variant("scalar_spectral")
+    path = tmp_path / "fit.xml"
+    write_mitsuba_xml(path, fit, variant="scalar_spectral")
+    assert "<!-- hand-over:" in path.read_text()
+    bsdf = mi.load_string(to_mitsuba_xml(fit, variant="scalar_spectral").split("-->\n", 1)[1]
+                          .replace("<bsdf ", '<bsdf version="3.0.0" ', 1))
+    d = mi.load_dict({k: v for k, v in spectral.items() if not k.startswith("_")})
+    ctx, si = mi.BSDFContext(), mi.SurfaceInteraction3f()
+    si.wavelengths = mi.Spectrum(*CHANNEL_WAVELENGTHS, 600.0)
+    si.wi = mi.Vector3f(0.3, 0.1, 0.9487)
+    wo = mi.Vector3f(-0.2, 0.0, 0.9798)
+    np.testing.assert_allclose(np.array(bsdf.eval(ctx, si, wo)), np.array(d.eval(ctx, si, wo)),
+                               rtol=1e-6)
+    with pytest.raises(BRDFValueError, match="variant must name"):
+        to_mitsuba_dict(fit, variant="cuda")
