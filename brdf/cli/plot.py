@@ -11,7 +11,7 @@ HELP = "plot a measured material against fits: in-plane/polar lobes and renders 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .render import _LIGHT_HELP
+    from .render import _LIGHT_HELP, add_colour_space_flag
 
     parser.add_argument("measured", metavar="MEASURED",
                         help="the reference material: any material spec (an RGL .bsdf, a "
@@ -29,6 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bands", metavar="NM[,NM...]",
                         help="plot these wavelengths (nm) instead of the measured "
                              "material's channels (spectral default: 450,550,650)")
+    add_colour_space_flag(parser)
     parser.add_argument("--light", action="append", metavar="LIGHT",
                         help=_LIGHT_HELP + "; repeat for several lights (default D65)")
     parser.add_argument("--size", default="128x128", metavar="WxH",
@@ -56,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..plots import check_incidences, plot
-    from .render import parse_grid, parse_light, parse_size
+    from .render import parse_colour_space, parse_grid, parse_light, parse_size
 
     theta_deg = check_incidences(_numbers(args.theta_i, "--theta-i"), "--theta-i (degrees)",
                                  degrees=True)
@@ -69,8 +70,9 @@ def run(args: argparse.Namespace) -> int:
         spheres = args.spheres or str(out.with_name(f"{out.stem}_spheres{out.suffix or '.png'}"))
     from ..materials import load
 
-    mats = [load(args.measured, what="MEASURED")]
-    mats += [load(f, what=f"FIT {f!r}") for f in args.fits]
+    space = parse_colour_space(args.colour_space)
+    mats = [load(args.measured, what="MEASURED", colour_space=space)]
+    mats += [load(f, what=f"FIT {f!r}", colour_space=space) for f in args.fits]
     from ..plots import _short_name
 
     names = [_short_name(s) for s in [args.measured, *args.fits]]

@@ -20,10 +20,12 @@ _LIGHT_HELP = (
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--material", required=True, metavar="SPEC",
                         help="any material: a model spec (lambert:albedo=0.5+ggx:alpha=0.05; "
-                             "a value may be a CSV spectrum path), model JSON (text or .json "
-                             "file), a store table, a fit result (fit.h5[#NAME]), per-texel "
-                             "maps, an RGL .bsdf or a MERL .binary (RGB data are upsampled "
-                             "to spectra, Mallett-Yuksel 2019)")
+                             "a value may be rgb(R,G,B) or a CSV spectrum path), model JSON "
+                             "(text or .json file), a store table, a fit result "
+                             "(fit.h5[#NAME]), per-texel maps, an RGL .bsdf or a MERL "
+                             ".binary (RGB data are upsampled to spectra, Mallett-Yuksel "
+                             "2019)")
+    add_colour_space_flag(parser)
     parser.add_argument("--light", action="append", required=True, metavar="LIGHT",
                         help=_LIGHT_HELP + "; repeat for several lights")
     parser.add_argument("--ambient", metavar="NAME[:intensity[:ka]]",
@@ -52,6 +54,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--spectral", metavar="OUT.exr", help="also write a spectral EXR")
     add_json_flag(parser)
     add_quiet_flag(parser)
+
+
+def add_colour_space_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--colour-space", default="sRGB", metavar="NAME",
+                        help="linear RGB space of rgb(R,G,B) values in model specs (a "
+                             "colour-science name: sRGB, ACEScg, Display P3, ...; default sRGB)")
+
+
+def parse_colour_space(text: str) -> str:
+    """``--colour-space``: a colour-science RGB space name, or one line naming the flag."""
+    from ..errors import BRDFValueError
+    from ..materials.rgb import check_space
+
+    try:
+        return check_space(text)
+    except BRDFValueError as exc:
+        raise BRDFValueError(str(exc).replace("colour_space", "--colour-space", 1)) from None
 
 
 def _number(text: str, what: str) -> float:
@@ -159,7 +178,8 @@ def run(args: argparse.Namespace) -> int:
     width, height = parse_size(args.size)
     from ..materials import load
 
-    material = load(args.material, what="--material")
+    space = parse_colour_space(args.colour_space)
+    material = load(args.material, what="--material", colour_space=space)
     lights = [parse_light(t) for t in args.light]
     ambient = parse_ambient(args.ambient) if args.ambient else None
     scene = default_scene(material, lights, ambient=ambient, width=width, height=height)
@@ -182,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
                **report.to_dict()}
     versus = ""
     if args.reference:
-        ref = load(args.reference, what="--reference")
+        ref = load(args.reference, what="--reference", colour_space=space)
         ref_scene = default_scene(ref, lights, ambient=ambient, width=width, height=height)
         _, ref_report = render(ref_scene, wavelengths=parse_grid(args.wavelengths),
                                observer=args.observer, space=args.space, white_balance=wb,

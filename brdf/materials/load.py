@@ -55,7 +55,7 @@ def _is_table(obj) -> bool:
     return isinstance(obj, Table)
 
 
-def load(spec: Any, *, what: str = "material"):
+def load(spec: Any, *, what: str = "material", colour_space: str | None = None):
     """The material ``spec`` names (see the module docstring).
 
     Parameters
@@ -63,6 +63,8 @@ def load(spec: Any, *, what: str = "material"):
     spec : str, os.PathLike, dict or material
     what : str
         How error messages name the argument (a CLI flag such as ``"--material"``).
+    colour_space : str, optional
+        The RGB space of ``rgb(...)`` values in a model spec (default sRGB).
 
     Returns
     -------
@@ -89,9 +91,9 @@ def load(spec: Any, *, what: str = "material"):
             return _load_file(Path(path), group or None, what)
         if Path(path).suffix.lower() in FILE_SUFFIXES and Path(path).suffix.lower() != ".json":
             raise BRDFFileNotFoundError(f"{what}: no such file {path!r}")
-    from .spec import parse_model
+    from .spec import parse_material
 
-    return parse_model(spec, what)
+    return parse_material(spec, what, colour_space)
 
 
 def _load_file(path: Path, group: str | None, what: str):
