@@ -8,8 +8,10 @@ from .params import Param
 
 __all__ = ["powc", "half_terms", "EXPONENT", "KD", "KS"]
 
-KD = Param("kd", 0.5, (0.0, 1.0), "", spectral=True, doc="diffuse albedo (reflectance)")
-KS = Param("ks", 0.5, (0.0, 1.0), "", spectral=True, doc="specular albedo at normal incidence")
+KD = Param("kd", 0.5, (0.0, 1.0), "", spectral=True, scale=True,
+           doc="diffuse albedo (reflectance)")
+KS = Param("ks", 0.5, (0.0, 1.0), "", spectral=True, scale=True,
+           doc="specular albedo at normal incidence")
 EXPONENT = Param("exponent", 10.0, (1.0, 1e6), "", log=True, doc="lobe exponent")
 
 

@@ -10,7 +10,7 @@ from .registry import register
 
 __all__ = ["Lambert", "OrenNayar"]
 
-ALBEDO = Param("albedo", 0.5, (0.0, 1.0), "", spectral=True,
+ALBEDO = Param("albedo", 0.5, (0.0, 1.0), "", spectral=True, scale=True,
                doc="diffuse (bi-hemispherical) reflectance")
 
 

@@ -33,7 +33,7 @@ class Lafortune(Model):
         out = [KD]
         for j in range(1, lobes + 1):
             out += [
-                Param(f"ks_{j}", 0.5 if j == 1 else 0.0, (0.0, 1.0), "", spectral=True,
+                Param(f"ks_{j}", 0.5 if j == 1 else 0.0, (0.0, 1.0), "", spectral=True, scale=True,
                       doc=f"albedo of lobe {j} at its peak orientation"),
                 Param(f"cx_{j}", -1.0, (-1.0, 1.0), "", doc=f"x weight of lobe {j}"),
                 Param(f"cy_{j}", -1.0, (-1.0, 1.0), "", doc=f"y weight of lobe {j}"),

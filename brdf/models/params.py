@@ -1,8 +1,10 @@
 """Parameter declarations: each model parameter is declared exactly once.
 
 A :class:`Param` records the name, default, bounds, unit, whether the parameter
-is naturally fitted in log space (roughness, exponents) and whether it may be
-spectral (an array over wavelength).  Models validate the values they are given
+is naturally fitted in log space (roughness, exponents), whether it may be
+spectral (an array over wavelength) and whether it scales a term of the model
+linearly (``scale``: albedos, ``kd``, ``ks``; the renderer reads it to leave out
+lobes that are identically zero).  Models validate the values they are given
 against these declarations; the fitting code reads them to build its change of
 variables.
 
@@ -79,6 +81,13 @@ class Param:
         True when the parameter may be an array over wavelength.
     doc : str
         One-line description.
+    scale : bool
+        True when the parameter multiplies a term of the model linearly (an albedo,
+        ``kd``, ``ks``): f_r = Σ_k p_k g_k(wi, wo) over the model's ``scale`` parameters
+        p_k.  A model declares it only when *every* term carries one, so that all of them
+        0 (at every wavelength) means f_r = 0 identically: the renderer's plan then leaves
+        the lobe out (:mod:`brdf.render.reduce`).  A Schlick ``f0`` or Ashikhmin-Shirley's
+        ``rs`` is not one (f0 = 0 still reflects at grazing angles).
     """
 
     name: str
@@ -88,6 +97,7 @@ class Param:
     log: bool = False
     spectral: bool = False
     doc: str = ""
+    scale: bool = False
 
     @property
     def lower(self) -> float:

@@ -3,9 +3,11 @@
 :func:`reduce_material` returns the material the shading evaluates and a list
 of notes (dicts) saying what it left out.  Rules:
 
-- a model whose every multiplicative scale parameter (``albedo``, ``kd``,
-  ``ks``, ...) is 0 at every kept wavelength is black: it is replaced by
-  :class:`Black` (nothing evaluated);
+- a model whose every scale parameter (declared by the model:
+  ``Param(..., scale=True)``, :mod:`brdf.models.params`; ``albedo``, ``kd``,
+  ``ks``, Lafortune's ``ks_j``) is 0 at every kept wavelength is black: it is
+  replaced by :class:`Black` (nothing evaluated).  A model that declares none
+  (a microfacet lobe, Ashikhmin-Shirley) is never declared zero;
 - a sum of lobes keeps only its non-zero lobes;
 - a material with a ``narrowed(wavelengths, incident, iso_tol)`` hook narrows
   itself: a store table (:class:`brdf.materials.adapters.TableMaterial`) is cut
@@ -21,10 +23,6 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Black", "reduce_material", "is_zero_model"]
-
-#: parameter names that multiply a lobe (a lobe with all of them 0 is identically 0)
-SCALE_PARAMS = ("albedo", "kd", "ks", "rho_d", "rho_s", "rho", "scale", "weight", "reflectance")
-
 
 class Black:
     """A material that reflects nothing (its every lobe is zero)."""
@@ -44,17 +42,15 @@ class Black:
 
 
 def is_zero_model(model: Any, wavelengths: np.ndarray) -> bool:
-    """True when every scale parameter of ``model`` is 0 at every wavelength.
-
-    A model with no recognised scale parameter is never declared zero.
-    """
+    """True when every scale parameter of ``model`` (``Param.scale``) is 0 at every
+    wavelength.  A model that declares no scale parameter is never declared zero."""
     params = getattr(model, "params", None)
     values = getattr(model, "values", None)
     if params is None or not isinstance(values, dict):
         return False
     from ..models.params import resolve
 
-    scales = [p for p in params if p.name in SCALE_PARAMS]
+    scales = [p for p in params if getattr(p, "scale", False)]
     if not scales:
         return False
     for p in scales:

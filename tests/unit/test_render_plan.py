@@ -201,3 +201,51 @@ def test_zero_energy_light_is_black_with_a_warning():
     with pytest.warns(BRDFWarning):
         img, _ = render(scene, plan=False)
     assert np.all(img == 0.0)
+
+
+def _model_variants():
+    """Every registered lobe, with each of its option values that changes the parameters."""
+    out = []
+    for name in models.available():
+        if name == "sum":
+            continue
+        cls = models.model_class(name)
+        out.append((name, {}))
+        for opt, (_, choices) in getattr(cls, "OPTIONS", {}).items():
+            out += [(name, {opt: c}) for c in choices if not isinstance(c, bool)]
+    return out
+
+
+@pytest.mark.parametrize("name, options", _model_variants(),
+                         ids=[f"{n}-{o}" for n, o in _model_variants()])
+def test_scale_declarations_are_what_the_models_evaluate(name, options):
+    """Params declared ``scale=True`` all 0 -> f_r = 0 everywhere; a model declaring none
+    is not zero when its would-be scales (any [0, 1] spectral parameter) are 0."""
+    from brdf.render.reduce import is_zero_model
+    from tests.conftest import random_hemisphere
+
+    model = models.create(name, **options)
+    rng = np.random.default_rng(11)
+    wi, wo = random_hemisphere(rng, 300), random_hemisphere(rng, 300)
+    scales = [p.name for p in model.params if p.scale]
+    if scales:
+        zero = model.with_values(**{k: 0.0 for k in scales})
+        assert np.all(zero.eval(wi, wo) == 0.0)
+        assert is_zero_model(zero, WL)
+        assert not is_zero_model(model.with_values(**{scales[-1]: 0.3}), WL)
+        return
+    # no scale declared: zeroing every reflectance-like parameter still reflects light
+    dark = {p.name: 0.0 for p in model.params
+            if p.spectral and p.bounds == (0.0, 1.0)}
+    lit = model.with_values(**dark) if dark else model
+    assert np.any(lit.eval(wi, wo) > 0.0) and not is_zero_model(lit, WL)
+
+
+def test_a_lafortune_lobe_without_a_diffuse_term_is_rendered():
+    """Its kd = 0 with ks_1 > 0 reflects: the plan must keep it (a name list matched kd only)."""
+    lights = [DirectionalLight("D65", 1.0, (0.0, 0.0, 1.0))]
+    m = models.create("lafortune", kd=0.0, ks_1=0.5, cx_1=-1.0, cy_1=-1.0, cz_1=1.0, n_1=5.0)
+    planned, rep = render(default_scene(m, lights, width=16, height=16))
+    full, _ = render(default_scene(m, lights, width=16, height=16), plan=False)
+    assert not _what(rep, "lobe") and planned.max() > 0.05
+    np.testing.assert_allclose(planned, full, rtol=1e-12, atol=1e-15)
