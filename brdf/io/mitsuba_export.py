@@ -32,7 +32,9 @@ Spectral parameters and the target variant.  A float stays a float.  A sampled s
 (``{"wavelengths", "values"}``, a fit's bands, an array with ``wavelengths=`` given)
 becomes a ``spectrum`` texture held at its end values out to :data:`MITSUBA_RANGE`
 (the toolkit holds a sampled material's end bands outside them, a Mitsuba irregular
-spectrum is 0 there; Mitsuba converts spectra to RGB in RGB variants).  RGB channel values
+spectrum is 0 there: a 450/550/650 nm fit under the Cornell light read 1.6 % low in Y
+in Mitsuba without this, within the noise with it; Mitsuba converts spectra to RGB in RGB
+variants).  RGB channel values
 (an RGB material's, or a bare 3-vector of a model without wavelengths) depend on the
 ``variant`` the export is for:
 
@@ -47,8 +49,10 @@ spectrum is 0 there; Mitsuba converts spectra to RGB in RGB variants).  RGB chan
   measured on the satin_rosaline lambert+ggx fit under the Cornell light, Y rms 8.7 %
   from the toolkit's render (noise 0.37 %) as ``rgb``, 0.60 % (noise 0.41 %) as spectra.
 
-These hand-overs are listed under ``"_conversions"`` (``keep_notes=True``); they are not
-approximations of the model in the variant they target.
+These hand-overs are listed under ``"_conversions"`` (``keep_notes=True``) and in an XML
+comment.  They keep the model's own values where the toolkit evaluates it (an RGB fit at
+its channels' wavelengths: 1e-6 in ``scalar_spectral``, tests/integration/test_io_mitsuba.py);
+between those wavelengths Mitsuba interpolates eta(λ) where the toolkit upsamples f_r.
 """
 
 from __future__ import annotations
@@ -145,7 +149,7 @@ def _texture(value: Any, name: str, wavelengths, scale: float = 1.0, *,
 
 
 class _Exporter:
-    def __init__(self, strict: bool, wavelengths, spectral: bool = True):
+    def __init__(self, strict: bool, wavelengths, spectral: bool = False):
         self.strict = strict
         self.wavelengths = wavelengths
         self.spectral = spectral  # the target is a spectral variant
