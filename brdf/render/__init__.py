@@ -6,7 +6,9 @@ Data flow: :mod:`~brdf.render.scene` (what is there) -> camera rays ->
 :mod:`~brdf.render.shading` (spectral per pixel, light-weighted XYZ) ->
 ``spectra.xyz_to_rgb`` -> :mod:`~brdf.render.images` (EXR, PNG, spectral EXR).
 
-Public entry point: :func:`render`.
+Public entry point: :func:`render`.  Two renders of one scene are compared (CIEDE2000 over
+the object's lit pixels, the one pixel set of ``brdf render --reference`` and ``brdf plot``)
+by :mod:`~brdf.render.compare`.
 """
 
 from __future__ import annotations
