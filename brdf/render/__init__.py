@@ -6,12 +6,15 @@ Data flow: :mod:`~brdf.render.scene` (what is there) -> camera rays ->
 :mod:`~brdf.render.shading` (spectral per pixel, light-weighted XYZ) ->
 ``spectra.xyz_to_rgb`` -> :mod:`~brdf.render.images` (EXR, PNG, spectral EXR).
 
-Public entry point: :func:`render`.
+Public entry point: :func:`render`.  Two renders of one scene are compared (CIEDE2000 over
+the object's lit pixels, the one pixel set of ``brdf render --reference`` and ``brdf plot``)
+by :mod:`~brdf.render.compare`.
 """
 
 from __future__ import annotations
 
 from .camera import OrthographicCamera, PerspectiveCamera
+from .compare import ImageComparison, compare_images, compare_renders
 from .images import (
     read_exr,
     read_spectral_exr,
@@ -30,6 +33,9 @@ __all__ = [
     "DEFAULT_WAVELENGTHS",
     "default_scene",
     "delta_e00",
+    "compare_renders",
+    "compare_images",
+    "ImageComparison",
     "Scene",
     "Sphere",
     "Plane",
