@@ -34,6 +34,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strict", action="store_true",
                         help="Mitsuba: refuse an export that is not exact (default: export the "
                              "nearest plugin, flag it and measure its error)")
+    parser.add_argument("--variant", metavar="NAME", default=None,
+                        help="Mitsuba: the variant the file is for (scalar_rgb, "
+                             "scalar_spectral, llvm_ad_spectral ...); a spectral one gets "
+                             "RGB-fitted eta/k as spectra (default: RGB values, exact in "
+                             "the RGB variants)")
     parser.add_argument("--approximate", action="store_true",
                         help="accepted for compatibility: approximations are the default now")
     add_json_flag(parser)
@@ -48,12 +53,13 @@ def run(args: argparse.Namespace) -> int:
         raise BRDFValueError(f"--theta-max is in degrees, in (0, 90]; got {args.theta_max!r}")
     rep = convert(args.input, args.output, strict=args.strict, grid=args.grid,
                   n_theta=args.n_theta, n_phi=args.n_phi, theta_max_deg=args.theta_max,
-                  unmeasured=args.unmeasured, progress=False if args.quiet else None)
+                  unmeasured=args.unmeasured, progress=False if args.quiet else None,
+                  variant=args.variant)
     if rep.get("kind") == "mitsuba":
         err = rep.get("error_vs_mitsuba") or {}
         how = "exact" if rep["exact"] else "APPROXIMATE: " + "; ".join(rep["approximations"])
         meas = (f"; vs Mitsuba 3 median rel. {err['median_rel']:.2g}, max {err['max_rel']:.2g}"
-                f" ({err['n']} pairs)" if err.get("measured") else
+                f" ({err['n']} pairs, {rep['checked_in']})" if err.get("measured") else
                 f"; error not measured ({err.get('why', 'skipped')})")
         summary = f"wrote Mitsuba 3 {rep['plugin']} to {args.output} ({how}){meas}"
     else:

@@ -34,8 +34,13 @@ OUT_SUFFIXES = (".xml", ".json", ".h5", ".hdf5", ".binary")
 def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = False,
             grid: str = "half_diff", n_theta: int = 45, n_phi: int = 90,
             theta_max_deg: float = 88.0, unmeasured: str = "keep",
-            progress: bool | None = None, measure_error: bool = True) -> dict:
+            progress: bool | None = None, measure_error: bool = True,
+            variant: str | None = None) -> dict:
     """Convert ``src`` into ``dst`` (format chosen by ``dst``'s suffix); returns a report.
+
+    ``variant`` (Mitsuba outputs) is the Mitsuba 3 variant the file is for: a spectral one
+    (``scalar_spectral``, ...) gets RGB-fitted eta/k as spectra, and the export's error is
+    measured in ``scalar_spectral``; default: RGB values (exact in the RGB variants).
 
     Raises
     ------
@@ -50,7 +55,7 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = Fa
     start = time.perf_counter()
     report: dict = {"input": str(src), "output": str(dst)}
     if suffix in (".xml", ".json"):
-        report.update(_to_mitsuba(src, dst, suffix, strict, measure_error))
+        report.update(_to_mitsuba(src, dst, suffix, strict, measure_error, variant))
     else:
         report.update(_to_data(Path(src), dst, suffix, grid, n_theta, n_phi, theta_max_deg,
                                unmeasured, progress))
@@ -58,30 +63,39 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = Fa
     return report
 
 
-def _to_mitsuba(src, dst: Path, suffix: str, strict: bool, measure_error: bool) -> dict:
+def _to_mitsuba(src, dst: Path, suffix: str, strict: bool, measure_error: bool,
+                variant: str | None) -> dict:
     from .._atomic import atomic_path
     from ..materials import load
     from .mitsuba_check import export_error
-    from .mitsuba_export import export_notes, to_mitsuba_dict, write_mitsuba_xml
+    from .mitsuba_export import (
+        export_notes,
+        is_spectral_variant,
+        to_mitsuba_dict,
+        write_mitsuba_xml,
+    )
 
+    spectral = variant is not None and is_spectral_variant(variant)  # checks the name first
     material = load(src, what="IN")
-    notes = export_notes(material)
+    notes = export_notes(material, variant=variant)
     if notes and strict:
         raise BRDFValueError(
             f"IN: no exact Mitsuba 3 equivalent ({'; '.join(notes)}); drop --strict to "
             "export the nearest plugin with its measured error")
     with warnings.catch_warnings():  # the approximations are reported, not warned twice
         warnings.simplefilter("ignore", BRDFWarning)
-        d = to_mitsuba_dict(material, strict=False)
+        d = to_mitsuba_dict(material, strict=False, variant=variant)
         if suffix == ".xml":
-            write_mitsuba_xml(dst, material, strict=False)
+            write_mitsuba_xml(dst, material, strict=False, variant=variant)
         else:
             with atomic_path(dst) as tmp:
                 tmp.write_text(json.dumps(d, indent=2), encoding="utf-8")
+    check = "scalar_spectral" if spectral else "scalar_rgb"
     out = {"kind": "mitsuba", "plugin": d.get("type"), "exact": not notes,
-           "approximations": notes}
+           "approximations": notes, "variant": variant or "RGB variants",
+           "checked_in": check}
     if measure_error:
-        out["error_vs_mitsuba"] = export_error(material, d)
+        out["error_vs_mitsuba"] = export_error(material, d, variant=check)
     return out
 
 

@@ -98,3 +98,20 @@ def test_convert_merl_scan_and_model(tmp_path, capsys):
     capsys.readouterr()
     assert main(["convert", str(scan), str(tmp_path / "s.png")]) == 1
     assert "OUT must end in" in capsys.readouterr().err
+
+
+def test_convert_for_a_spectral_variant_writes_eta_k_as_spectra(tmp_path, capsys):
+    """An RGB conductor: rgb eta/k for the RGB variants, spectra through the channel
+    wavelengths for a spectral one; Mitsuba's own evaluation checks the export."""
+    pytest.importorskip("mitsuba", reason="Mitsuba 3 (test extra) measures the export")
+    spec = "ggx:alpha=0.3,eta=rgb(0.2,0.9,1.1),k=rgb(3.9,2.4,2.2)"
+    rgb_xml, spec_xml = tmp_path / "rgb.xml", tmp_path / "spec.xml"
+    assert main(["convert", spec, str(rgb_xml), "-q"]) == 0
+    assert main(["convert", spec, str(spec_xml), "--variant", "scalar_spectral", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rep["checked_in"] == "scalar_spectral"
+    assert rep["error_vs_mitsuba"]["median_rel"] < 5e-3  # the Smith term, as in RGB
+    assert '<rgb name="eta"' in rgb_xml.read_text()
+    assert '<spectrum name="eta"' in spec_xml.read_text()
+    assert main(["convert", spec, str(tmp_path / "x.xml"), "--variant", "cycles"]) == 1
+    assert "variant" in capsys.readouterr().err
