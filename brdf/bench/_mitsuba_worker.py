@@ -11,10 +11,12 @@ constants come from :func:`brdf.bench.models.directions` and
 pairs.  Per case: ``roughconductor`` (GGX) with eta, k as a ``regular`` spectrum
 of L samples; every lane carries 4 wavelengths drawn from the L grid; the
 median of ``repeat`` evaluations (after one that compiles) is divided by
-4 N (direction, wavelength) pairs.  A case with ``"ours": true`` also times
-``brdf.models`` float32 on the same N pairs x L bands, interleaved call by call
-with Mitsuba in this process (``ours_float32_ns_median``), so the headline ratio
-is not skewed by a change of load between the two processes.
+4 N (direction, wavelength) pairs.  A case with ``"ours": ["float32", ...]`` also
+times ``brdf.models`` in those dtypes on the same N pairs x L bands, interleaved
+call by call with Mitsuba in this process (``ours_float32_ns_median``, ...), so
+the headline ratios are not skewed by a change of load between the processes.
+A case with ``"rgb": true`` (L = 3) also times ``llvm_ad_rgb`` with eta, k as
+RGB values (3 channels a lane, t / 3N), in the same interleaved loop.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ def _spectrum(wl, values):
 
 
 def _our_case(wi, wo, wl, eta, k, alpha: float, threads: int):
-    """brdf.models float32 on the same pairs, all L bands, one fresh result per call."""
+    """brdf.models on the same pairs (their dtype), all L bands, a fresh result per call."""
     import numba
 
     from brdf import models
@@ -45,6 +47,34 @@ def _our_case(wi, wo, wl, eta, k, alpha: float, threads: int):
 
     ours()
     return ours
+
+
+def _rgb_case(wi, wo, eta, k, alpha: float):
+    """Mitsuba ``llvm_ad_rgb`` roughconductor, eta and k as 3 RGB values (a callable)."""
+    import drjit as dr
+    import mitsuba as mi
+
+    mi.set_variant("llvm_ad_rgb")
+    si = dr.zeros(mi.SurfaceInteraction3f, wi.shape[0])
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+    si.wi = mi.Vector3f(wo[:, 0], wo[:, 1], wo[:, 2])
+    w = mi.Vector3f(wi[:, 0], wi[:, 1], wi[:, 2])
+    dr.eval(si, w)
+    bsdf = mi.load_dict({"type": "roughconductor", "distribution": "ggx", "alpha": alpha,
+                         "eta": {"type": "rgb", "value": [float(x) for x in eta]},
+                         "k": {"type": "rgb", "value": [float(x) for x in k]}})
+    ctx = mi.BSDFContext()
+
+    def run():
+        v = bsdf.eval(ctx, si, w)
+        dr.eval(v)
+        dr.sync_thread()
+        return v
+
+    run()  # compiles the kernel
+    run()
+    mi.set_variant("llvm_ad_spectral")
+    return run
 
 
 def main() -> int:
@@ -87,23 +117,32 @@ def main() -> int:
                 return v
 
             v = run()  # compiles the kernel
-            ours = None
-            if case.get("ours") and kind == "regular":
-                ours = _our_case(wi, wo, wl, eta, k, float(req["alpha"]), int(req["threads"]))
-            times, ours_times = [], []
-            for _ in range(int(case.get("repeat", req["repeat"]))):  # interleaved with ours
+            others = {}  # name -> (callable, values per call)
+            if kind == "regular":
+                for dt in case.get("ours", []):
+                    a, b = (wi, wo) if dt == "float32" else directions(n, req["seed"])
+                    others[f"ours_{dt}"] = (_our_case(a, b, wl, eta, k, float(req["alpha"]),
+                                                      int(req["threads"])), n * n_wl)
+                if case.get("rgb") and n_wl == 3:
+                    others["mitsuba_rgb"] = (_rgb_case(wi, wo, eta, k, float(req["alpha"])),
+                                             3 * n)
+            times, other_times = [], {name: [] for name in others}
+            for _ in range(int(case.get("repeat", req["repeat"]))):  # interleaved
                 t0 = time.perf_counter()
                 run()
                 times.append(time.perf_counter() - t0)
-                if ours is not None:
+                for name, (fn, _) in others.items():
+                    if name == "mitsuba_rgb":
+                        mi.set_variant("llvm_ad_rgb")
                     t0 = time.perf_counter()
-                    ours()
-                    ours_times.append(time.perf_counter() - t0)
+                    fn()
+                    other_times[name].append(time.perf_counter() - t0)
+                    mi.set_variant("llvm_ad_spectral")
             per = np.array(times) / (4 * n) * 1e9
             row = {"n": n, "L": n_wl, "spectrum": kind, "ns_median": float(np.median(per)),
                    "ns_min": float(per.min()), "ns_max": float(per.max()), "repeat": len(times)}
-            if ours_times:
-                row["ours_float32_ns_median"] = float(np.median(ours_times)) / (n * n_wl) * 1e9
+            for name, (_, count) in others.items():
+                row[f"{name}_ns_median"] = float(np.median(other_times[name])) / count * 1e9
             results.append(row)
             if kind == "regular" and n_wl == req["check_L"] and check is None:
                 m = min(n, int(req["n_check"]))

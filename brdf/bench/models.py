@@ -8,13 +8,18 @@ GGX conductor with spectral eta, k (a gold-like smooth curve) evaluated by
   lane, eta and k a ``regular`` spectrum of L samples), in a subprocess
   (:mod:`brdf.bench._mitsuba_worker`), with the same thread count.
 
-for N = 1e4, 1e5, 1e6 directions and L = 4, 31, 81 wavelengths.  Accuracy:
+for N = 1e4, 1e5, 1e6 directions and L = 3, 4, 31, 81 wavelengths.  Accuracy:
 max relative error against the numpy form in extended precision (long double);
 Mitsuba's against ``brdf.models`` with ``shadowing="separable"`` (Mitsuba's
 Smith G1(wi) G1(wo)) in float64, divided by its cos factor.
 
-Target (issue 10): no slower than Mitsuba at N = 1e6, L = 31 (ratio ours float32 /
-Mitsuba <= 1).
+The headline pairs (:data:`HEAD_L`: L = 3, 4 and 31 at N = 1e6) are timed in the
+Mitsuba subprocess, ours float32 and float64 interleaved call by call with
+Mitsuba's; at L = 3 Mitsuba's ``llvm_ad_rgb`` (3 RGB channels a lane) is timed
+too and the faster of its two variants is the peer.
+
+Target (issue 17): no slower than Mitsuba at N = 1e6 for L = 3, 4 and 31, in
+float32 and in float64 (every ratio ours / Mitsuba float32 <= 1).
 """
 
 from __future__ import annotations
@@ -39,10 +44,12 @@ LLVM_HINT = ("install Debian's libllvm19 (apt-get install -y libllvm19) or point
              "DRJIT_LIBLLVM_PATH at a libLLVM >= 16")
 ALPHA = 0.2
 SEED = 1
+#: band counts of the headline pairs (RGB, Mitsuba's 4 lanes, a 10 nm spectrum)
+HEAD_L = (3, 4, 31)
 
 
 def wavelength_grid(n_wl: int) -> np.ndarray:
-    """The band grid (nm) of L bands: 4 and 31 over 400-700 nm, 81 over 380-780 nm."""
+    """The band grid (nm) of L bands: 3, 4 and 31 over 400-700 nm, 81 over 380-780 nm."""
     if n_wl == 81:
         return np.linspace(380.0, 780.0, 81)
     return np.linspace(400.0, 700.0, n_wl)
@@ -161,13 +168,31 @@ def _accuracy(n_wl: int, m: int) -> dict:
                                                      k.astype(np.float32)))}
 
 
+def _headline(peer: dict, n: int) -> dict:
+    """Per L of HEAD_L: Mitsuba's and our interleaved ns and the ratios (from the worker)."""
+    out = {}
+    for r in peer.get("results", []):
+        if r["n"] != n or r["spectrum"] != "regular" or "ours_float32_ns_median" not in r:
+            continue
+        mit = r["ns_median"]
+        rgb = r.get("mitsuba_rgb_ns_median")
+        best = min(mit, rgb) if rgb else mit
+        out[r["L"]] = {"mitsuba_spectral_ns": mit, "mitsuba_rgb_ns": rgb, "peer_ns": best,
+                       "ours_float32_ns": r["ours_float32_ns_median"],
+                       "ours_float64_ns": r["ours_float64_ns_median"],
+                       "ratio_float32": r["ours_float32_ns_median"] / best,
+                       "ratio_float64": r["ours_float64_ns_median"] / best,
+                       "repeat": r["repeat"]}
+    return out
+
+
 def measure(quick: bool = False, progress: bool = False, *, threads: int = 1,
             mitsuba: bool = True) -> dict:
     """Run measurement 1 and return its record (:mod:`brdf.bench._schema`)."""
     from .. import models
 
     sizes = [10_000, 100_000, 1_000_000]
-    bands = [4, 31, 81]
+    bands = [3, 4, 31, 81]
     repeat = 3 if quick else 7
     numpy_limit = 3.2e6 if quick else 8.1e6  # N * L of the numpy form (its temporaries)
     rows, notes = [], []
@@ -197,13 +222,17 @@ def measure(quick: bool = False, progress: bool = False, *, threads: int = 1,
                                  "ns_min": v["min"] / (n * n_wl) * 1e9,
                                  "ns_max": v["max"] / (n * n_wl) * 1e9, "repeat": repeat})
                 del wi, wo, a, b, cases
-    notes.append(f"{'quick: N = 1e6 only at L = 31; ' if quick else ''}numpy form only where "
-                 f"N L <= {numpy_limit:.2g} (its (N, L) complex temporaries); {repeat} repeats "
-                 f"({max(repeat, 7)} for the Mitsuba pair); {threads} thread(s) for both")
-    mit_cases = [{"n": n, "L": n_wl, "constant": n_wl == 31 and n == sizes[-1],
-                  "ours": n_wl == 31 and n == sizes[-1], "repeat": max(repeat, 7)}
-                 for n_wl in bands for n in sizes if not (quick and n != 100_000 and n_wl != 31)]
-    peer = (run_mitsuba(mit_cases, threads, repeat, timeout=60.0 if quick else 240.0)
+    notes.append(f"{'quick: N = 1e6 only at L = 31 in this process; ' if quick else ''}numpy "
+                 f"form only where N L <= {numpy_limit:.2g} (its (N, L) complex temporaries); "
+                 f"{repeat} repeats ({max(repeat, 7)} for the Mitsuba cases); {threads} "
+                 "thread(s) for both")
+    big = sizes[-1]
+    mit_cases = [{"n": n, "L": n_wl, "constant": n_wl == 31 and n == big,
+                  "ours": ["float32", "float64"] if (n == big and n_wl in HEAD_L) else [],
+                  "rgb": n == big and n_wl == 3, "repeat": max(repeat, 7)}
+                 for n_wl in bands for n in sizes
+                 if not quick or n == 100_000 or (n == big and n_wl in HEAD_L)]
+    peer = (run_mitsuba(mit_cases, threads, repeat, timeout=90.0 if quick else 300.0)
             if mitsuba else {"status": "absent: disabled (mitsuba=False)"})
     mit_err = None
     if peer["status"] == "present":
@@ -217,28 +246,43 @@ def measure(quick: bool = False, progress: bool = False, *, threads: int = 1,
     if mit_err is not None:
         acc["mitsuba llvm_ad_spectral float32"] = mit_err
 
-    def ns(impl, n=sizes[-1], n_wl=31):
+    def ns(impl, n=big, n_wl=31):
         hit = [r["ns_median"] for r in rows if r["impl"] == impl and r["n"] == n and r["L"] == n_wl]
         return hit[0] if hit else None
 
     mit_name = "mitsuba llvm_ad_spectral float32 (regular eta,k)"
-    ours32, ours64, mit = ns("brdf.models float32"), ns("brdf.models float64"), ns(mit_name)
-    paired = [r for r in peer.get("results", []) if "ours_float32_ns_median" in r]
-    if paired:  # interleaved call by call with Mitsuba in the worker: the fair pair
-        ours32 = paired[0]["ours_float32_ns_median"]
-        rows.append({"impl": "brdf.models float32 (interleaved with Mitsuba)", "n": sizes[-1],
-                     "L": 31, "ns_median": ours32, "repeat": paired[0]["repeat"]})
-    ratio = ours32 / mit if (ours32 and mit) else None
+    head = _headline(peer, big)
+    for n_wl, h in sorted(head.items()):
+        for dt in ("float32", "float64"):
+            rows.append({"impl": f"brdf.models {dt} (interleaved with Mitsuba)", "n": big,
+                         "L": n_wl, "ns_median": h[f"ours_{dt}_ns"], "repeat": h["repeat"]})
+        if h["mitsuba_rgb_ns"]:
+            rows.append({"impl": "mitsuba llvm_ad_rgb float32 (rgb eta,k)", "n": big,
+                         "L": n_wl, "ns_median": h["mitsuba_rgb_ns"], "repeat": h["repeat"]})
+    ratios = {f"L={n_wl} {dt}": h[f"ratio_{dt}"] for n_wl, h in sorted(head.items())
+              for dt in ("float32", "float64")}
+    complete = sorted(head) == sorted(HEAD_L)
+    ratio = max(ratios.values()) if complete else None
     np64 = ns("numpy float64", n=100_000)
-    headline = (f"N=1e6, L=31, {threads} thread: brdf.models f32 {ours32:.3g} ns, "
-                f"f64 {ours64:.3g} ns")
-    if mit:
-        headline += f", Mitsuba llvm f32 {mit:.3g} ns per (direction, wavelength)"
+    if head:
+        headline = f"N=1e6, {threads} thread, ns per (direction, wavelength), ours f32 / f64 " \
+                   "vs Mitsuba llvm f32: " + "; ".join(
+                       f"L={n_wl}: {h['ours_float32_ns']:.3g} / {h['ours_float64_ns']:.3g} vs "
+                       f"{h['peer_ns']:.3g} ({h['ratio_float32']:.2f} / {h['ratio_float64']:.2f})"
+                       for n_wl, h in sorted(head.items()))
+    else:
+        headline = (f"N=1e6, L=31, {threads} thread: brdf.models f32 "
+                    f"{ns('brdf.models float32'):.3g} ns, f64 {ns('brdf.models float64'):.3g} ns "
+                    "per (direction, wavelength); Mitsuba absent")
     if np64:
-        headline += f"; numpy f64 (N=1e5) {np64:.3g} ns"
-    if ratio is not None and ratio > 1:
-        notes.append(f"target missed: brdf.models float32 is {ratio:.2f}x Mitsuba's time at "
-                     "N = 1e6, L = 31")
+        headline += f"; numpy f64 (N=1e5, L=31) {np64:.3g} ns"
+    missed = [k for k, v in ratios.items() if v > 1]
+    if missed:
+        notes.append("target missed at " + ", ".join(f"{k} ({ratios[k]:.2f})" for k in missed))
+    if 3 in head and head[3]["mitsuba_rgb_ns"]:
+        notes.append(f"L = 3 peer: the faster of Mitsuba llvm_ad_spectral (4 lanes, "
+                     f"{head[3]['mitsuba_spectral_ns']:.3g} ns) and llvm_ad_rgb (3 channels, "
+                     f"{head[3]['mitsuba_rgb_ns']:.3g} ns)")
     if mit_err is not None:
         notes.append(f"Mitsuba vs brdf.models (separable Smith G, float64): max relative "
                      f"difference {mit_err:.2g} over 4 x 2000 (direction, wavelength) lanes")
@@ -254,13 +298,14 @@ def measure(quick: bool = False, progress: bool = False, *, threads: int = 1,
             "series": [series(p[0], [p[1]], [p[2]], [p[0]]) for p in pts]}
     return make_entry(
         "models", "model evaluation, ns per (direction, wavelength), GGX conductor spectral eta/k",
-        ratio=ratio, ratio_definition="brdf.models float32 / Mitsuba llvm_ad_spectral float32 "
-        "(regular eta, k), N = 1e6, L = 31, median ns per (direction, wavelength), the two "
-        "interleaved call by call in one process",
-        peer="Mitsuba 3 llvm_ad_spectral", peer_status=peer["status"],
-        target="ratio <= 1 at N = 1e6, L = 31", met=None if ratio is None else ratio <= 1.0,
-        headline=headline,
+        ratio=ratio, ratio_definition="the largest of brdf.models float32 and float64 / "
+        "Mitsuba float32 (llvm_ad_spectral, regular eta, k; at L = 3 the faster of it and "
+        "llvm_ad_rgb) at N = 1e6 and L = 3, 4, 31, median ns per (direction, wavelength), "
+        "ours and Mitsuba interleaved call by call in one process",
+        peer="Mitsuba 3 llvm_ad_spectral / llvm_ad_rgb", peer_status=peer["status"],
+        target="every ratio <= 1 at N = 1e6, L = 3, 4, 31, float32 and float64",
+        met=None if ratio is None else ratio <= 1.0, headline=headline,
         figures={"threads": threads, "rows": rows, "accuracy_max_rel": acc,
-                 "ratio_float64_vs_mitsuba": (ours64 / mit) if (ours64 and mit) else None,
+                 "headline": {str(k): v for k, v in sorted(head.items())}, "ratios": ratios,
                  "mitsuba": {k: v for k, v in peer.items() if k not in ("results", "check")}},
         plot=plot, notes=notes)
