@@ -1,9 +1,12 @@
 """Compiled (numba) kernels of the microfacet model.
 
 The per-direction part (D, G and the 1/(4 cosθi cosθo) factor) is computed once
-per direction pair; only the Fresnel factor is evaluated per wavelength, in a
-branch-free inner loop that LLVM vectorises.  All literals come from the
-``K`` constants array of the working dtype, so float32 kernels stay float32.
+per direction pair, for a block of directions at a time in a branch-free loop
+that LLVM vectorises across the directions (the horizon test is a select); only
+the Fresnel factor is evaluated per wavelength: for few bands (L <= ROWS_MAX_L:
+grey, RGB, Mitsuba's 4 lanes) band by band across the directions of the block,
+for longer rows across the bands of one row.  All literals come from the ``K``
+constants of the working dtype, so float32 kernels stay float32.
 
 Formulas (H = wi + wo unnormalised, |H|² = h2, cosθd = wi·h = |H|/2):
 
@@ -123,8 +126,13 @@ def _fresnel(kind, c, p1, p2, K):
     return K[2]
 
 
-#: rows per parallel block of mf_spectral
+#: rows per block of mf_spectral (the unit of its scratch buffers and of its threads)
 BLOCK = 256
+#: blocks per parallel task of mf_spectral (each task allocates its scratch once)
+TASK_BLOCKS = 16
+#: rows of at most this many bands are computed band by band over the rows of a block
+#: (SIMD across directions); longer rows band-vectorised, one row at a time
+ROWS_MAX_L = 8
 
 
 def padded_width(n_wl: int, dtype) -> int:
@@ -137,30 +145,123 @@ def padded_width(n_wl: int, dtype) -> int:
     return -(-n_wl // step) * step
 
 
+def _geometry_rows_kernel(dist: int, corr: bool):
+    """The compiled loop g[n], c[n] = _geometry of rows n < m of the flat (3m,) direction
+    views u, v, for one distribution and shadowing (constants of the closure, so the loop
+    body is straight-line code).  Below the horizon (geometry.HORIZON_COS) g = 0 and
+    c = 1, by a select, not a branch: LLVM vectorises the loop across the rows (GGX;
+    Beckmann's erf and exp are libm calls, which stay scalar)."""
+
+    @njit(**_OPTS)
+    def geometry_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c):
+        for n in range(m):
+            wiz = u[3 * n + 2]
+            woz = v[3 * n + 2]
+            above = (wiz > K[8]) & (woz > K[8])
+            gn, cn = _geometry(u[3 * n], u[3 * n + 1], wiz, v[3 * n], v[3 * n + 1], woz,
+                               ax2, ay2, iax2, iay2, norm, dist, corr, K)
+            g[n] = gn if above else K[0]
+            c[n] = cn if above else K[2]
+
+    return geometry_rows
+
+
+def _fresnel_rows_kernel(kind: int):
+    """The compiled loop dst[n] = g[n] F(c[n]) over n < m at one band, for one Fresnel
+    kind (a closure constant): vectorised across the rows."""
+
+    @njit(**_OPTS)
+    def fresnel_rows(g, c, m, p1, p2, K, dst):
+        for n in range(m):
+            dst[n] = g[n] * _fresnel(kind, c[n], p1, p2, K)
+
+    return fresnel_rows
+
+
+_ggx_correlated_rows = _geometry_rows_kernel(GGX, True)
+_ggx_separable_rows = _geometry_rows_kernel(GGX, False)
+_beckmann_correlated_rows = _geometry_rows_kernel(BECKMANN, True)
+_beckmann_separable_rows = _geometry_rows_kernel(BECKMANN, False)
+_conductor_rows = _fresnel_rows_kernel(FRESNEL_KINDS["conductor"])
+_dielectric_rows = _fresnel_rows_kernel(FRESNEL_KINDS["dielectric"])
+_schlick_rows = _fresnel_rows_kernel(FRESNEL_KINDS["schlick"])
+_unit_rows = _fresnel_rows_kernel(FRESNEL_KINDS["none"])
+
+
 @njit(inline="always", **_OPTS)
-def _spectral_block(b, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1, p2, K,
-                    flat, n_wl):
-    """Rows [b*BLOCK, (b+1)*BLOCK) of :func:`mf_spectral`."""
-    n_dir = wi.shape[0]
+def _spectral_block(start, stop, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1, p2,
+                    K, flat, n_wl, g, c, tmp):
+    """Rows [start, stop) (at most BLOCK) of :func:`mf_spectral`; g, c, tmp are scratch.
+
+    Pass 1 takes the geometry of every row of the block (the branches on the
+    distribution and the shadowing are hoisted out of the loops by hand, so each loop
+    is straight-line code).  Pass 2 multiplies in the Fresnel factor: for L <=
+    ROWS_MAX_L band by band across the rows into ``tmp`` and then interleaved into
+    ``flat`` (fixed-stride copies for L <= 4); for longer rows one row at a time across
+    the bands, as wide as the padded parameter arrays.  Every value is the same
+    expression of _geometry and _fresnel in the same order, without fastmath.
+    """
+    # the constants as a tuple (registers): loads from the K array inside the loops
+    # could alias the stores and keep LLVM from vectorising them
+    K = (K[0], K[1], K[2], K[3], K[4], K[5], K[6], K[7], K[8])
+    m = stop - start
+    # the block as views indexed from 0: LLVM then knows the indices are not negative
+    # (no wrap-around selects) and sees stride-3 loads
+    u = wi.reshape(-1)[3 * start:3 * stop]
+    v = wo.reshape(-1)[3 * start:3 * stop]
+    if dist == GGX:
+        if corr:
+            _ggx_correlated_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
+        else:
+            _ggx_separable_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
+    elif corr:
+        _beckmann_correlated_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
+    else:
+        _beckmann_separable_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
+    if n_wl <= ROWS_MAX_L:
+        out = flat[start * n_wl:stop * n_wl]
+        for j in range(n_wl):
+            dst = out if n_wl == 1 else tmp[j * BLOCK:j * BLOCK + m]
+            if kind == 3:
+                _conductor_rows(g, c, m, p1[j], p2[j], K, dst)
+            elif kind == 2:
+                _dielectric_rows(g, c, m, p1[j], p2[j], K, dst)
+            elif kind == 1:
+                _schlick_rows(g, c, m, p1[j], p2[j], K, dst)
+            else:
+                _unit_rows(g, c, m, p1[j], p2[j], K, dst)
+        if n_wl == 2:
+            for n in range(m):
+                out[2 * n] = tmp[n]
+                out[2 * n + 1] = tmp[BLOCK + n]
+        elif n_wl == 3:
+            for n in range(m):
+                out[3 * n] = tmp[n]
+                out[3 * n + 1] = tmp[BLOCK + n]
+                out[3 * n + 2] = tmp[2 * BLOCK + n]
+        elif n_wl == 4:
+            for n in range(m):
+                out[4 * n] = tmp[n]
+                out[4 * n + 1] = tmp[BLOCK + n]
+                out[4 * n + 2] = tmp[2 * BLOCK + n]
+                out[4 * n + 3] = tmp[3 * BLOCK + n]
+        elif n_wl > 4:
+            for n in range(m):
+                for j in range(n_wl):
+                    out[n * n_wl + j] = tmp[j * BLOCK + n]
+        return
     n_pad = p1.shape[0]
-    start = b * BLOCK
-    stop = min(start + BLOCK, n_dir)
-    for n in range(start, stop):
+    for i in range(m):
+        n = start + i
         base = n * n_wl
         width = n_pad if base + n_pad <= stop * n_wl else n_wl
-        wiz = wi[n, 2]
-        woz = wo[n, 2]
-        if wiz <= K[8] or woz <= K[8]:  # the horizon rule (geometry.HORIZON_COS)
-            for j in range(width):
-                flat[base + j] = K[0]
-            continue
-        g, c = _geometry(wi[n, 0], wi[n, 1], wiz, wo[n, 0], wo[n, 1], woz,
-                         ax2, ay2, iax2, iay2, norm, dist, corr, K)
+        gn = g[i]
+        cn = c[i]
         if kind == 3:
-            c2 = c * c
+            c2 = cn * cn
             s2 = K[2] - c2
             s4 = s2 * s2
-            tc = K[3] * c
+            tc = K[3] * cn
             for j in range(width):
                 t1 = p1[j] - s2
                 a2pb2 = math.sqrt(t1 * t1 + p2[j])
@@ -169,11 +270,27 @@ def _spectral_block(b, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1,
                 term2 = tc * a
                 term3 = a2pb2 * c2 + s4
                 term4 = term2 * s2
-                flat[base + j] = g * ((term1 - term2) * term3
-                                      / ((term1 + term2) * (term3 + term4)))
+                flat[base + j] = gn * ((term1 - term2) * term3
+                                       / ((term1 + term2) * (term3 + term4)))
         else:
             for j in range(width):
-                flat[base + j] = g * _fresnel(kind, c, p1[j], p2[j], K)
+                flat[base + j] = gn * _fresnel(kind, cn, p1[j], p2[j], K)
+
+
+@njit(inline="always", **_OPTS)
+def _spectral_rows(first, last, wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl):
+    """Rows [first, last) of :func:`mf_spectral`, block by block, with one set of scratch."""
+    ax2 = ax * ax
+    ay2 = ay * ay
+    iax2 = K[2] / ax2
+    iay2 = K[2] / ay2
+    norm = K[5] / (ax * ay)
+    g = np.empty(BLOCK, flat.dtype)
+    c = np.empty(BLOCK, flat.dtype)
+    tmp = np.empty(BLOCK * n_wl if 1 < n_wl <= ROWS_MAX_L else 1, flat.dtype)
+    for start in range(first, last, BLOCK):
+        _spectral_block(start, min(start + BLOCK, last), wi, wo, ax2, ay2, iax2, iay2, norm,
+                        dist, corr, kind, p1, p2, K, flat, n_wl, g, c, tmp)
 
 
 @njit(parallel=True, **_OPTS)
@@ -181,32 +298,22 @@ def mf_spectral(wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl):
     """flat[n*L + l] = f_r(wi[n], wo[n]) at wavelength l, L = n_wl (multi-threaded).
 
     p1, p2 have the padded length Lp >= L (:func:`padded_width`); ``flat`` holds N*L
-    values.  A row is computed Lp wide (its tail spills into the next row, which the
-    same thread writes afterwards) when the padded row ends inside its block of
-    :data:`BLOCK` rows, else exactly L wide: blocks never overlap and nothing is
-    written past N*L.
+    values.  For L > ROWS_MAX_L a row is computed Lp wide (its tail spills into the
+    next row, which the same thread writes afterwards) when the padded row ends inside
+    its block of :data:`BLOCK` rows, else exactly L wide: blocks never overlap and
+    nothing is written past N*L.  A thread takes TASK_BLOCKS blocks at a time.
     """
-    ax2 = ax * ax
-    ay2 = ay * ay
-    iax2 = K[2] / ax2
-    iay2 = K[2] / ay2
-    norm = K[5] / (ax * ay)
-    for b in prange((wi.shape[0] + BLOCK - 1) // BLOCK):
-        _spectral_block(b, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1, p2, K,
-                        flat, n_wl)
+    n_dir = wi.shape[0]
+    rows = TASK_BLOCKS * BLOCK
+    for t in prange((n_dir + rows - 1) // rows):
+        _spectral_rows(t * rows, min((t + 1) * rows, n_dir), wi, wo, ax, ay, dist, corr,
+                       kind, p1, p2, K, flat, n_wl)
 
 
 @njit(**_OPTS)
 def mf_spectral_serial(wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl):
     """Single-threaded :func:`mf_spectral` (small calls: no thread start-up cost)."""
-    ax2 = ax * ax
-    ay2 = ay * ay
-    iax2 = K[2] / ax2
-    iay2 = K[2] / ay2
-    norm = K[5] / (ax * ay)
-    for b in range((wi.shape[0] + BLOCK - 1) // BLOCK):
-        _spectral_block(b, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr, kind, p1, p2, K,
-                        flat, n_wl)
+    _spectral_rows(0, wi.shape[0], wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl)
 
 
 @njit(inline="always", **_OPTS)
