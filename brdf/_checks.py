@@ -80,22 +80,41 @@ def check_finite(arr: np.ndarray, name: str) -> None:
         )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _all_unit(w, tol):  # pragma: no cover - compiled
     """True when every row of ``w`` (N, 3) is finite and |w|² is within ``tol`` of 1.
 
-    One fused pass that stops at the first bad row (the numpy checks below make
-    several passes); on False the caller runs them to build the error message.
+    One fused pass, 1024 rows at a time, that stops after the first chunk with a bad
+    row (the numpy checks below make several passes); on False the caller runs them
+    to build the error message.  Inside a chunk the good rows are counted without a
+    branch, from a view indexed from 0, so LLVM vectorises the loop.
     """
-    for n in range(w.shape[0]):
-        d = w[n, 0] * w[n, 0] + w[n, 1] * w[n, 1] + w[n, 2] * w[n, 2] - 1.0
-        if not (abs(d) <= tol):  # also catches NaN / Inf
+    u = w.reshape(-1)
+    n_rows = w.shape[0]
+    for start in range(0, n_rows, 1024):
+        m = min(1024, n_rows - start)
+        c = u[3 * start:3 * (start + m)]
+        good = 0
+        for n in range(m):
+            d = c[3 * n] * c[3 * n] + c[3 * n + 1] * c[3 * n + 1] + c[3 * n + 2] * c[3 * n + 2]
+            good += abs(d - 1.0) <= tol  # False for NaN / Inf
+        if good != m:
             return False
     return True
 
 
 #: below this many vectors the numpy checks are cheaper than a compiled call
 _FAST_MIN_VECTORS = 4096
+#: |w|² must be within this of 1 (float64 / float32 directions)
+UNIT_TOL64, UNIT_TOL32 = 2e-6, 1e-4
+
+
+def fast_directions(value: Any, dtype) -> bool:
+    """Whether ``value`` takes the compiled unit check of :func:`as_directions`: a
+    C-contiguous ``dtype`` array of shape (..., 3) with at least 4096 vectors."""
+    return (isinstance(value, np.ndarray) and value.dtype == dtype and value.ndim >= 2
+            and value.shape[-1] == 3 and value.flags.c_contiguous
+            and value.size >= 3 * _FAST_MIN_VECTORS)
 
 
 def as_directions(value: Any, name: str, *, dtype=np.float64) -> np.ndarray:
@@ -106,10 +125,8 @@ def as_directions(value: Any, name: str, *, dtype=np.float64) -> np.ndarray:
     float32: |w|² within 2e-6, resp. 1e-4, of 1) is rejected so that a silent error
     in the caller's frame never reaches a model.
     """
-    tol = 2e-6 if np.dtype(dtype) == np.float64 else 1e-4
-    if (isinstance(value, np.ndarray) and value.dtype == dtype and value.ndim >= 2
-            and value.shape[-1] == 3 and value.flags.c_contiguous
-            and value.size >= 3 * _FAST_MIN_VECTORS and _all_unit(value.reshape(-1, 3), tol)):
+    tol = UNIT_TOL64 if np.dtype(dtype) == np.float64 else UNIT_TOL32
+    if fast_directions(value, dtype) and _all_unit(value.reshape(-1, 3), tol):
         return value
     arr = as_float_array(value, name, dtype=dtype)
     if arr.ndim == 0 or arr.shape[-1] != 3:

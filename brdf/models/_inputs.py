@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_directions, as_float_array, check_in_range, check_nanometres
+from .._checks import (
+    as_directions,
+    as_float_array,
+    check_in_range,
+    check_nanometres,
+    fast_directions,
+)
 from ..errors import BRDFTypeError, BRDFValueError
 
-__all__ = ["prepare", "wavelengths", "out_buffer"]
+__all__ = ["prepare", "prepare_unchecked", "wavelengths", "out_buffer"]
 
 
 def prepare(wi, wo, dtype):
@@ -30,6 +36,27 @@ def prepare(wi, wo, dtype):
     wi = np.ascontiguousarray(wi.reshape(-1, 3))
     wo = np.ascontiguousarray(wo.reshape(-1, 3))
     return wi, wo, lead, dtype
+
+
+def prepare_unchecked(wi, wo, dtype):
+    """:func:`prepare`, but large same-shape C-contiguous arrays of the working dtype are
+    passed on with their unit-length check left to the caller's kernel (which computes
+    |w|² anyway and counts the rows that fail :func:`brdf._checks._all_unit`'s test;
+    on a count > 0 the caller runs :func:`brdf._checks.as_directions` for the message).
+    Saves one pass over the directions.  Returns (wi, wo, lead, dtype, unchecked)."""
+    dt = np.dtype(dtype) if dtype is not None else (
+        np.dtype(np.float32) if all(isinstance(a, np.ndarray) and a.dtype == np.float32
+                                    for a in (wi, wo)) else np.dtype(np.float64))
+    if (dt in (np.dtype(np.float32), np.dtype(np.float64)) and fast_directions(wi, dt)
+            and fast_directions(wo, dt) and wi.shape == wo.shape):
+        return wi.reshape(-1, 3), wo.reshape(-1, 3), wi.shape[:-1], dt, True
+    return (*prepare(wi, wo, dtype), False)
+
+
+def check_directions(wi, wo, dtype) -> None:
+    """Raise the error of :func:`prepare` for non-unit (or non-finite) directions."""
+    as_directions(wi, "wi", dtype=dtype)
+    as_directions(wo, "wo", dtype=dtype)
 
 
 def out_buffer(out, shape, flat_shape, dt) -> np.ndarray:

@@ -22,7 +22,7 @@ import numpy as np
 from .._checks import as_float_array, check_nanometres, describe, did_you_mean
 from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 from ..geometry import above_horizon
-from ._inputs import out_buffer, prepare, wavelengths
+from ._inputs import out_buffer, prepare, prepare_unchecked, wavelengths
 from .params import Param, SampledSpectrum, resolve
 
 __all__ = ["Model", "columns"]
@@ -49,6 +49,9 @@ class Model:
     name: ClassVar[str] = "model"
     #: True when ``_evaluate`` already returns 0 below the horizon (skips a pass)
     _ZERO_BELOW: ClassVar[bool] = False
+    #: True where the spectral/grey _evaluate checks that wi, wo are unit vectors itself
+    #: (and raises prepare's error), so eval need not make a pass over them first
+    _KERNEL_CHECKS_UNIT: ClassVar[bool] = False
     OPTIONS: ClassVar[dict[str, tuple[Any, tuple]]] = {}
     #: the lobe kinds this model has (brdf.materials.LOBE_KINDS), read by the render plan
     LOBES: ClassVar[tuple[str, ...]] = ("glossy",)
@@ -187,7 +190,10 @@ class Model:
         >>> float(m.eval([0, 0, 1.0], [0, 0, 1.0])[()]) * 3.141592653589793
         0.5
         """
-        wi, wo, lead, dt = prepare(wi, wo, dtype)
+        if self._KERNEL_CHECKS_UNIT and out is None:
+            wi, wo, lead, dt, _ = prepare_unchecked(wi, wo, dtype)
+        else:
+            wi, wo, lead, dt = prepare(wi, wo, dtype)
         if wavelength is None:
             mode, wl = "grey", None
         else:

@@ -28,6 +28,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .._checks import UNIT_TOL32, UNIT_TOL64
 from ..geometry import HORIZON_COS
 
 __all__ = ["constants", "mf_spectral", "mf_spectral_serial", "mf_paired", "mf_paired_serial",
@@ -150,18 +151,33 @@ def _geometry_rows_kernel(dist: int, corr: bool):
     views u, v, for one distribution and shadowing (constants of the closure, so the loop
     body is straight-line code).  Below the horizon (geometry.HORIZON_COS) g = 0 and
     c = 1, by a select, not a branch: LLVM vectorises the loop across the rows (GGX;
-    Beckmann's erf and exp are libm calls, which stay scalar)."""
+    Beckmann's erf and exp are libm calls, which stay scalar).
+
+    Returns the number of rows whose wi or wo fails the unit-length test of
+    :func:`brdf._checks._all_unit` (|w|² within UNIT_TOL of 1, finite): the same |w|²
+    that _geometry renormalises with, so the check costs no extra pass.
+    """
 
     @njit(**_OPTS)
     def geometry_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c):
+        tol = UNIT_TOL64 if u.itemsize == 8 else UNIT_TOL32
+        good = 0
         for n in range(m):
+            wix = u[3 * n]
+            wiy = u[3 * n + 1]
             wiz = u[3 * n + 2]
+            wox = v[3 * n]
+            woy = v[3 * n + 1]
             woz = v[3 * n + 2]
+            di = wix * wix + wiy * wiy + wiz * wiz
+            do = wox * wox + woy * woy + woz * woz
+            good += (abs(di - 1.0) <= tol) & (abs(do - 1.0) <= tol)  # False for NaN, Inf
             above = (wiz > K[8]) & (woz > K[8])
-            gn, cn = _geometry(u[3 * n], u[3 * n + 1], wiz, v[3 * n], v[3 * n + 1], woz,
-                               ax2, ay2, iax2, iay2, norm, dist, corr, K)
+            gn, cn = _geometry(wix, wiy, wiz, wox, woy, woz, ax2, ay2, iax2, iay2, norm, dist,
+                               corr, K)
             g[n] = gn if above else K[0]
             c[n] = cn if above else K[2]
+        return m - good
 
     return geometry_rows
 
@@ -211,13 +227,13 @@ def _spectral_block(start, stop, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr,
     v = wo.reshape(-1)[3 * start:3 * stop]
     if dist == GGX:
         if corr:
-            _ggx_correlated_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
+            bad = _ggx_correlated_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
         else:
-            _ggx_separable_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
+            bad = _ggx_separable_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
     elif corr:
-        _beckmann_correlated_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
+        bad = _beckmann_correlated_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
     else:
-        _beckmann_separable_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
+        bad = _beckmann_separable_rows(u, v, m, ax2, ay2, iax2, iay2, norm, K, g, c)
     if n_wl <= ROWS_MAX_L:
         out = flat[start * n_wl:stop * n_wl]
         for j in range(n_wl):
@@ -249,7 +265,7 @@ def _spectral_block(start, stop, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr,
             for n in range(m):
                 for j in range(n_wl):
                     out[n * n_wl + j] = tmp[j * BLOCK + n]
-        return
+        return bad
     n_pad = p1.shape[0]
     for i in range(m):
         n = start + i
@@ -275,6 +291,7 @@ def _spectral_block(start, stop, wi, wo, ax2, ay2, iax2, iay2, norm, dist, corr,
         else:
             for j in range(width):
                 flat[base + j] = gn * _fresnel(kind, cn, p1[j], p2[j], K)
+    return bad
 
 
 @njit(inline="always", **_OPTS)
@@ -288,9 +305,11 @@ def _spectral_rows(first, last, wi, wo, ax, ay, dist, corr, kind, p1, p2, K, fla
     g = np.empty(BLOCK, flat.dtype)
     c = np.empty(BLOCK, flat.dtype)
     tmp = np.empty(BLOCK * n_wl if 1 < n_wl <= ROWS_MAX_L else 1, flat.dtype)
+    bad = 0
     for start in range(first, last, BLOCK):
-        _spectral_block(start, min(start + BLOCK, last), wi, wo, ax2, ay2, iax2, iay2, norm,
-                        dist, corr, kind, p1, p2, K, flat, n_wl, g, c, tmp)
+        bad += _spectral_block(start, min(start + BLOCK, last), wi, wo, ax2, ay2, iax2, iay2,
+                               norm, dist, corr, kind, p1, p2, K, flat, n_wl, g, c, tmp)
+    return bad
 
 
 @njit(parallel=True, **_OPTS)
@@ -302,18 +321,24 @@ def mf_spectral(wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl):
     next row, which the same thread writes afterwards) when the padded row ends inside
     its block of :data:`BLOCK` rows, else exactly L wide: blocks never overlap and
     nothing is written past N*L.  A thread takes TASK_BLOCKS blocks at a time.
+
+    Returns the number of rows whose wi or wo is not a unit vector (the test of
+    :func:`brdf._checks._all_unit`); their values are not meaningful.
     """
     n_dir = wi.shape[0]
     rows = TASK_BLOCKS * BLOCK
+    bad = 0
     for t in prange((n_dir + rows - 1) // rows):
-        _spectral_rows(t * rows, min((t + 1) * rows, n_dir), wi, wo, ax, ay, dist, corr,
-                       kind, p1, p2, K, flat, n_wl)
+        bad += _spectral_rows(t * rows, min((t + 1) * rows, n_dir), wi, wo, ax, ay, dist,
+                              corr, kind, p1, p2, K, flat, n_wl)
+    return bad
 
 
 @njit(**_OPTS)
 def mf_spectral_serial(wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl):
     """Single-threaded :func:`mf_spectral` (small calls: no thread start-up cost)."""
-    _spectral_rows(0, wi.shape[0], wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat, n_wl)
+    return _spectral_rows(0, wi.shape[0], wi, wo, ax, ay, dist, corr, kind, p1, p2, K, flat,
+                          n_wl)
 
 
 @njit(inline="always", **_OPTS)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._inputs import check_directions
 from .base import Model
 from .kernels import (
     BECKMANN,
@@ -63,6 +64,7 @@ class Microfacet(Model):
 
     _DIST = GGX
     _ZERO_BELOW = True
+    _KERNEL_CHECKS_UNIT = True  # mf_spectral counts the non-unit directions
     OPTIONS = {
         "fresnel": ("conductor", ("conductor", "dielectric", "schlick", "none")),
         "shadowing": ("correlated", ("correlated", "separable")),
@@ -139,7 +141,8 @@ class Microfacet(Model):
             flat = out.reshape(-1)  # (N,) or (N, L) C-contiguous: a view
         else:
             flat = np.empty(n * n_wl, dtype=dt)
-        spectral(n * n_wl)(wi, wo, ax, ay, self._DIST, corr, kind, q1, q2, K, flat, n_wl)
+        if spectral(n * n_wl)(wi, wo, ax, ay, self._DIST, corr, kind, q1, q2, K, flat, n_wl):
+            check_directions(wi, wo, dt)  # raises; or accepts what its numpy test accepts
         res = flat.reshape(n, n_wl)
         if out is not None and out.size == n * n_wl:
             return out

@@ -131,3 +131,23 @@ def test_l3_against_mitsuba_scalar_rgb(rng):
     assert keep.sum() > 200
     assert np.max(np.abs(ours[keep] / ref[keep] - 1)) < 1e-5
     assert np.ptp(ours[keep[:, 0] & keep[:, 2]][:, [0, 2]], axis=1).max() > 0  # channels differ
+
+
+@pytest.mark.parametrize("dt", [np.float64, np.float32])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 1.001])
+def test_large_calls_still_reject_non_unit_directions(dt, bad):
+    """eval leaves the unit check of large arrays to the kernel (one pass fewer): the
+    same error as the numpy check, naming the argument, for either direction."""
+    from brdf.errors import BRDFValueError
+
+    wi, wo = (a.astype(dt) for a in directions(5000, 2))
+    m = models.create("ggx", alpha=0.3, eta=[0.2, 1.1, 1.4], k=[3.9, 2.6, 1.0])
+    ref = m.eval(wi, wo, [450.0, 550.0, 650.0])
+    for name, arr in (("wi", wi), ("wo", wo)):
+        broken = arr.copy()
+        broken[4321, 0] = bad
+        args = (broken, wo) if name == "wi" else (wi, broken)
+        for model in (m, models.create("lambert", albedo=0.5) + m):
+            with pytest.raises(BRDFValueError, match=f"^{name} must"):
+                model.eval(*args, [450.0, 550.0, 650.0])
+    assert np.array_equal(m.eval(wi, wo, [450.0, 550.0, 650.0]), ref)
