@@ -15,8 +15,8 @@ Smith G1(wi) G1(wo)) in float64, divided by its cos factor.
 
 The headline pairs (:data:`HEAD_L`: L = 3, 4 and 31 at N = 1e6) are timed in the
 Mitsuba subprocess, ours float32 and float64 interleaved call by call with
-Mitsuba's; at L = 3 Mitsuba's ``llvm_ad_rgb`` (3 RGB channels a lane) is timed
-too and the faster of its two variants is the peer.
+Mitsuba's; at L = 3 Mitsuba's ``llvm_ad_rgb`` (3 RGB channels a lane, eta and k
+RGB values: no spectrum lookup) is timed too and reported beside it.
 
 Target (issue 17): no slower than Mitsuba at N = 1e6 for L = 3, 4 and 31, in
 float32 and in float64 (every ratio ours / Mitsuba float32 <= 1).
@@ -169,20 +169,23 @@ def _accuracy(n_wl: int, m: int) -> dict:
 
 
 def _headline(peer: dict, n: int) -> dict:
-    """Per L of HEAD_L: Mitsuba's and our interleaved ns and the ratios (from the worker)."""
+    """Per L of HEAD_L: Mitsuba's and our interleaved ns and the ratios (from the worker).
+
+    ``ratio_*`` are against ``llvm_ad_spectral`` (the peer of the target); at L = 3
+    ``ratio_*_vs_rgb`` against ``llvm_ad_rgb`` as well (3 RGB channels a lane)."""
     out = {}
     for r in peer.get("results", []):
         if r["n"] != n or r["spectrum"] != "regular" or "ours_float32_ns_median" not in r:
             continue
         mit = r["ns_median"]
         rgb = r.get("mitsuba_rgb_ns_median")
-        best = min(mit, rgb) if rgb else mit
-        out[r["L"]] = {"mitsuba_spectral_ns": mit, "mitsuba_rgb_ns": rgb, "peer_ns": best,
-                       "ours_float32_ns": r["ours_float32_ns_median"],
-                       "ours_float64_ns": r["ours_float64_ns_median"],
-                       "ratio_float32": r["ours_float32_ns_median"] / best,
-                       "ratio_float64": r["ours_float64_ns_median"] / best,
-                       "repeat": r["repeat"]}
+        h = {"mitsuba_spectral_ns": mit, "mitsuba_rgb_ns": rgb,
+             "ours_float32_ns": r["ours_float32_ns_median"],
+             "ours_float64_ns": r["ours_float64_ns_median"], "repeat": r["repeat"]}
+        for dt in ("float32", "float64"):
+            h[f"ratio_{dt}"] = h[f"ours_{dt}_ns"] / mit
+            h[f"ratio_{dt}_vs_rgb"] = h[f"ours_{dt}_ns"] / rgb if rgb else None
+        out[r["L"]] = h
     return out
 
 
@@ -266,10 +269,14 @@ def measure(quick: bool = False, progress: bool = False, *, threads: int = 1,
     np64 = ns("numpy float64", n=100_000)
     if head:
         headline = f"N=1e6, {threads} thread, ns per (direction, wavelength), ours f32 / f64 " \
-                   "vs Mitsuba llvm f32: " + "; ".join(
+                   "vs Mitsuba llvm_ad_spectral f32: " + "; ".join(
                        f"L={n_wl}: {h['ours_float32_ns']:.3g} / {h['ours_float64_ns']:.3g} vs "
-                       f"{h['peer_ns']:.3g} ({h['ratio_float32']:.2f} / {h['ratio_float64']:.2f})"
-                       for n_wl, h in sorted(head.items()))
+                       f"{h['mitsuba_spectral_ns']:.3g} ({h['ratio_float32']:.2f} / "
+                       f"{h['ratio_float64']:.2f})" for n_wl, h in sorted(head.items()))
+        if head.get(3, {}).get("mitsuba_rgb_ns"):
+            h = head[3]
+            headline += (f"; L=3 vs llvm_ad_rgb {h['mitsuba_rgb_ns']:.3g} ns "
+                         f"({h['ratio_float32_vs_rgb']:.2f} / {h['ratio_float64_vs_rgb']:.2f})")
     else:
         headline = (f"N=1e6, L=31, {threads} thread: brdf.models f32 "
                     f"{ns('brdf.models float32'):.3g} ns, f64 {ns('brdf.models float64'):.3g} ns "
@@ -279,10 +286,13 @@ def measure(quick: bool = False, progress: bool = False, *, threads: int = 1,
     missed = [k for k, v in ratios.items() if v > 1]
     if missed:
         notes.append("target missed at " + ", ".join(f"{k} ({ratios[k]:.2f})" for k in missed))
-    if 3 in head and head[3]["mitsuba_rgb_ns"]:
-        notes.append(f"L = 3 peer: the faster of Mitsuba llvm_ad_spectral (4 lanes, "
-                     f"{head[3]['mitsuba_spectral_ns']:.3g} ns) and llvm_ad_rgb (3 channels, "
-                     f"{head[3]['mitsuba_rgb_ns']:.3g} ns)")
+    rgb_ratios = {f"L=3 {dt}": head[3][f"ratio_{dt}_vs_rgb"] for dt in ("float32", "float64")
+                  if 3 in head and head[3][f"ratio_{dt}_vs_rgb"]}
+    if rgb_ratios:
+        notes.append("against Mitsuba llvm_ad_rgb at L = 3 (3 channels a lane, no spectrum "
+                     "lookup; not the target's peer): " + ", ".join(
+                         f"{k} {v:.2f}{' (slower)' if v > 1 else ''}"
+                         for k, v in rgb_ratios.items()))
     if mit_err is not None:
         notes.append(f"Mitsuba vs brdf.models (separable Smith G, float64): max relative "
                      f"difference {mit_err:.2g} over 4 x 2000 (direction, wavelength) lanes")
@@ -299,13 +309,14 @@ def measure(quick: bool = False, progress: bool = False, *, threads: int = 1,
     return make_entry(
         "models", "model evaluation, ns per (direction, wavelength), GGX conductor spectral eta/k",
         ratio=ratio, ratio_definition="the largest of brdf.models float32 and float64 / "
-        "Mitsuba float32 (llvm_ad_spectral, regular eta, k; at L = 3 the faster of it and "
-        "llvm_ad_rgb) at N = 1e6 and L = 3, 4, 31, median ns per (direction, wavelength), "
-        "ours and Mitsuba interleaved call by call in one process",
+        "Mitsuba llvm_ad_spectral float32 (regular eta, k) at N = 1e6 and L = 3, 4, 31, "
+        "median ns per (direction, wavelength), ours and Mitsuba interleaved call by call "
+        "in one process (figures.ratios; figures.ratios_vs_rgb: L = 3 against llvm_ad_rgb)",
         peer="Mitsuba 3 llvm_ad_spectral / llvm_ad_rgb", peer_status=peer["status"],
         target="every ratio <= 1 at N = 1e6, L = 3, 4, 31, float32 and float64",
         met=None if ratio is None else ratio <= 1.0, headline=headline,
         figures={"threads": threads, "rows": rows, "accuracy_max_rel": acc,
                  "headline": {str(k): v for k, v in sorted(head.items())}, "ratios": ratios,
+                 "ratios_vs_rgb": rgb_ratios,
                  "mitsuba": {k: v for k, v in peer.items() if k not in ("results", "check")}},
         plot=plot, notes=notes)

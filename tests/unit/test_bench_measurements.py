@@ -76,3 +76,21 @@ def test_mitsuba_worker_agrees_with_the_models():
         pytest.skip(out["status"])
     assert out["results"][0]["ns_median"] > 0
     assert bm._mitsuba_error(out["check"]) < 1e-4  # float32 vs float64, separable Smith G
+
+
+def test_headline_ratios_per_band_count():
+    """The models row's ratios: ours / llvm_ad_spectral per L and dtype, and at L = 3
+    against llvm_ad_rgb too; a case without our interleaved timings is left out."""
+    peer = {"results": [
+        {"n": 10, "L": 3, "spectrum": "regular", "ns_median": 8.0, "repeat": 7,
+         "ours_float32_ns_median": 2.0, "ours_float64_ns_median": 4.0,
+         "mitsuba_rgb_ns_median": 1.0},
+        {"n": 10, "L": 31, "spectrum": "regular", "ns_median": 5.0, "repeat": 7,
+         "ours_float32_ns_median": 2.5, "ours_float64_ns_median": 6.0},
+        {"n": 10, "L": 31, "spectrum": "constant", "ns_median": 1.0, "repeat": 7},
+        {"n": 5, "L": 4, "spectrum": "regular", "ns_median": 1.0, "repeat": 7}]}
+    h = bm._headline(peer, 10)
+    assert sorted(h) == [3, 31]
+    assert h[3]["ratio_float32"] == 0.25 and h[3]["ratio_float64"] == 0.5
+    assert h[3]["ratio_float32_vs_rgb"] == 2.0 and h[3]["ratio_float64_vs_rgb"] == 4.0
+    assert h[31]["ratio_float64"] == 1.2 and h[31]["ratio_float32_vs_rgb"] is None
