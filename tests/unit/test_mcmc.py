@@ -63,6 +63,7 @@ def test_batched_kernel_equals_walker_by_walker(discrepancy, likelihood, with_si
                                                      f0=0.05), []),
         (M.create("lambert", albedo=0.3) + M.create("ggx", alpha=0.1, fresnel="dielectric",
                                                      shadowing="separable"), ["ggx.eta"]),
+        (M.create("beckmann", alpha=0.3, shadowing="separable"), []),
     ]
     rng = np.random.default_rng(3)
     for model, fixed in models:
@@ -78,7 +79,8 @@ def test_batched_kernel_equals_walker_by_walker(discrepancy, likelihood, with_si
         assert fast._batch is not None and slow._batch is None
         theta0 = np.array([np.mean(v) for k, v in model.values.items() if k not in fixed]
                           + [0.02] * len(fast.extra))
-        s = fast.coordinates(theta0)[None] + 0.01 * rng.standard_normal((24, fast.ndim))
+        # 37 walkers: two full blocks of the kernel and a partial one
+        s = fast.coordinates(theta0)[None] + 0.01 * rng.standard_normal((37, fast.ndim))
         np.testing.assert_allclose(fast(s), slow(s), rtol=1e-11)
 
 

@@ -177,7 +177,8 @@ def test_demo_sized_posterior_converges_with_per_band_albedo():
 
 
 # --------------------------------------------------------------- instrument
-def test_instrument_forward_model_equals_the_simulator():
+@pytest.mark.parametrize("likelihood", ["gaussian", "student_t"])
+def test_instrument_forward_model_equals_the_simulator(likelihood):
     from brdf import measure
     from brdf.measure import Instrument, plans
 
@@ -196,8 +197,9 @@ def test_instrument_forward_model_equals_the_simulator():
     pri = resolve_priors(lay.decls, lay.free_names(), None)
     fd = as_fit_data({"wi": fd.wi, "wo": fd.wo, "values": fd.values, "wavelengths": fd.wavelengths,
                       "sigma": np.full_like(fd.values, 1e-4)})
-    post = LogPosterior(lay, fd, pri, forward=fwd)
-    slow = LogPosterior(lay, fd, pri, forward=fwd, batched=False)
+    post = LogPosterior(lay, fd, pri, forward=fwd, likelihood=likelihood)
+    slow = LogPosterior(lay, fd, pri, forward=fwd, batched=False, likelihood=likelihood)
+    assert post._batch is not None and slow._batch is None  # compiled for both likelihoods
     s = post.coordinates(np.array([[0.079], [0.08], [0.081]]))
     np.testing.assert_allclose(post(s), slow(s), rtol=1e-10)
     assert np.argmax(post(s)) == 1

@@ -1,21 +1,22 @@
-"""A compiled log-likelihood over a batch of walkers, for the common lobes.
+"""The compiled log-likelihood of a batch of walkers, for the common lobes.
 
 emcee hands the log-posterior all walkers at once.  Evaluating the model walker
 by walker costs a kernel launch, parameter validation and an (N, L) temporary
-each; this module instead compiles one numba kernel that loops over
-(walker, sample) and accumulates the log-likelihood directly, with the
-microfacet geometry and Fresnel factors of :mod:`brdf.models.kernels` (the
-same compiled functions the models use, so the two cannot drift apart).
+each; :class:`BatchLikelihood` instead prepares the dataset once (the
+parameter-free geometry of every sample or aperture point, the inverse
+variances, the squared reference values) and evaluates every walker in one call
+of :func:`brdf.fit.bayes.kernel.loglike`, with the microfacet and Fresnel
+arithmetic of :mod:`brdf.models.kernels`.
 
 Covered: ``lambert``, isotropic ``ggx`` / ``beckmann`` (any Fresnel kind,
 either shadowing) and their sum ``lambert + ggx|beckmann``, with the
 diffuse albedo shared or one value per band and every other parameter one
-scalar shared by all bands, with or without the discrepancy / noise terms.
-:func:`analyse` finds the kernel roles of a model (``None`` when not covered:
+scalar shared by all bands, with or without the discrepancy / noise terms and
+the instrument's apertures, Gaussian or Student-t.  :func:`analyse` finds the
+kernel roles of a model (``None`` when not covered:
 :class:`~brdf.fit.bayes.likelihood.LogPosterior` then evaluates the model walker
-by walker).  This module's kernel serves the Student-t likelihood; the Gaussian
-one (with the amplitudes integrated out and the instrument's apertures) is
-:mod:`.marginal`, which shares :class:`BatchLikelihood`'s role columns.
+by walker).  The Gaussian likelihood with amplitudes integrated out is
+:class:`brdf.fit.bayes.marginal.GaussianBatch`.
 """
 
 from __future__ import annotations
@@ -23,9 +24,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from ...models.kernels import FRESNEL_KINDS, _fresnel, _geometry, constants
+from ...models.kernels import FRESNEL_KINDS, _fresnel, constants
+from . import kernel
 
 __all__ = ["compile_batch", "analyse", "BatchLikelihood"]
 
@@ -43,93 +45,73 @@ def _fixed_fresnel(wi, wo, kind, p1, p2, K, out):
         out[i] = _fresnel(kind, c, p1, p2, K)
 
 
-@njit(parallel=True, **_OPTS)
-def _loglike(wi, wo, y, inv_var, log_var, fref2, mask, kd, alpha, p1, p2, fixed_f, disc, noise,
-             has_d, has_s, dist, corr, kind, student, nu, c_t, K, out):
-    """out[w] = ln L of walker w; y, inv_var, log_var, fref2, mask are (N, L).
-
-    ``fref2``: squared reference model values (the discrepancy term's scale).
-
-    ``fixed_f`` (N,) holds the samples' Fresnel factors when no walker changes the
-    Fresnel parameters (empty otherwise): it depends on the directions only.
-    """
-    use_fixed = fixed_f.shape[0] > 0
-    n_w = kd.shape[0]
-    n = wi.shape[0]
-    n_l = y.shape[1]
-    per_band = kd.shape[1] > 1
-    for w in prange(n_w):
-        a = alpha[w]
-        a2 = a * a
-        ia2 = 1.0 / a2
-        norm = K[5] / a2
-        d2 = disc[w] * disc[w]
-        s2n = noise[w] * noise[w]
-        extra = d2 > 0.0 or s2n > 0.0
-        total = 0.0
-        for i in range(n):
-            wiz = wi[i, 2]
-            woz = wo[i, 2]
-            above = wiz > 0.0 and woz > 0.0
-            spec = 0.0
-            if above and has_s:
-                g, c = _geometry(wi[i, 0], wi[i, 1], wiz, wo[i, 0], wo[i, 1], woz,
-                                 a2, a2, ia2, ia2, norm, dist, corr, K)
-                fr = fixed_f[i] if use_fixed else _fresnel(kind, c, p1[w], p2[w], K)
-                spec = g * fr
-            for j in range(n_l):
-                if mask[i, j]:
-                    f = spec
-                    if above and has_d:
-                        f += kd[w, j if per_band else 0] * K[5]
-                    r = y[i, j] - f
-                    if extra:
-                        var = 1.0 / inv_var[i, j] if inv_var[i, j] > 0.0 else 0.0
-                        var += d2 * fref2[i, j] + s2n
-                        iv = 1.0 / var
-                        lv = math.log(var)
-                    else:
-                        iv = inv_var[i, j]
-                        lv = log_var[i, j]
-                    r2 = r * r * iv
-                    if student:
-                        total += c_t - 0.5 * lv - 0.5 * (nu + 1.0) * math.log1p(r2 / nu)
-                    else:
-                        total += -0.5 * r2 - 0.5 * lv
-        out[w] = total
-
-
 class BatchLikelihood:
-    """ln L of natural parameter rows theta (W, D) in one compiled call."""
+    """ln L of natural parameter rows theta (W, D) in one compiled call.
 
-    def __init__(self, post, roles: dict, has_d: bool, has_s: bool, dist: int, corr: bool,
-                 kind: int):
+    Parameters
+    ----------
+    post : LogPosterior
+        Supplies the data, the likelihood (Gaussian or Student-t) and the error-model terms.
+    found : tuple
+        :func:`analyse` of the model: ``(roles, has_d, has_s, dist, corr, kind)``.
+    forward : InstrumentForward, optional
+        Aperture points of the samples (default: each sample's own directions).
+    """
+
+    #: amplitudes integrated out (none here; :class:`~.marginal.GaussianBatch` sets them)
+    m = 0
+    lin_kd = lin_f0 = False
+
+    def __init__(self, post, found, forward=None):
+        roles, has_d, has_s, dist, corr, kind = found
         d = post.data
-        self.post = post
-        self.roles = roles  # role -> ("col", j) | ("fixed", value)
+        self.post, self.roles = post, roles  # role -> ("col", j) | ("fixed", value) | ...
         self.flags = (has_d, has_s, dist, corr, kind)
-        self.wi = np.ascontiguousarray(d.wi, dtype=np.float64)
-        self.wo = np.ascontiguousarray(d.wo, dtype=np.float64)
-        y = d.values if d.values.ndim == 2 else d.values[:, None]
         m = d.mask if d.mask.ndim == 2 else d.mask[:, None]
-        self.y = np.ascontiguousarray(np.where(m, y, 0.0), dtype=np.float64)
+        y = d.values if d.values.ndim == 2 else d.values[:, None]
         self.mask = np.ascontiguousarray(m)
+        self.y = np.ascontiguousarray(np.where(m, y, 0.0), dtype=np.float64)
         if d.sigma is None:
-            self.inv_var = np.zeros_like(self.y)
-            self.log_var = np.zeros_like(self.y)
+            self.sig2 = np.zeros_like(self.y)
         else:
             s = d.sigma if d.sigma.ndim == 2 else d.sigma[:, None]
-            s = np.where(m, s, 1.0)
-            self.inv_var = np.ascontiguousarray(1.0 / (s * s))
-            self.log_var = np.ascontiguousarray(np.log(s * s))
+            self.sig2 = np.ascontiguousarray(np.where(m, s * s, 1.0), dtype=np.float64)
+        with np.errstate(divide="ignore"):
+            self.iv0 = np.where(self.sig2 > 0, 1.0 / self.sig2, 0.0)
+            self.lv0 = np.where(self.sig2 > 0, np.log(self.sig2), -np.inf)
+        # Σ ln σ² in the kernel's order (cumsum adds one value at a time, as the loop did)
+        lv = self.lv0[self.mask]
+        self.slv0 = float(np.cumsum(lv)[-1]) if lv.size else 0.0
+        if forward is None:
+            wi, wo = np.asarray(d.wi, float), np.asarray(d.wo, float)
+            up = (wi[:, 2] > 0) & (wo[:, 2] > 0)
+            self.pwi, self.pwo = np.ascontiguousarray(wi), np.ascontiguousarray(wo)
+            self.pw = up.astype(np.float64)
+            self.seg = np.arange(wi.shape[0] + 1, dtype=np.int64)
+        else:
+            self.pwi, self.pwo = forward.wi, forward.wo
+            self.pw, self.seg = forward.weight, forward.seg.astype(np.int64)
+        self.dbase = np.add.reduceat(self.pw, self.seg[:-1]) if self.pw.size else np.zeros(0)
+        self.dbase[np.diff(self.seg) == 0] = 0.0
         self.K = constants(np.float64)
+        self.geo = np.empty((self.pwi.shape[0], kernel.N_GEO))
+        kernel.geometry(self.pwi, self.pwo, self.K, self.geo)
+        self.student = post.likelihood == "student_t"
+        self.lo = self.hi = self.p0 = self.mu0 = np.zeros(0)
+        self.log_prior_const = 0.0
         self.fixed_f = np.zeros(0)
+        self._kd0 = np.zeros((1, 1))
+        self._fixed_factors()
+
+    def _fixed_factors(self):
+        """Fresnel factors of the points when no walker changes the Fresnel parameters."""
+        has_d, has_s, dist, corr, kind = self.flags
         f_roles = {1: ("f0",), 2: ("eta",), 3: ("eta", "k")}.get(kind, ())
-        if has_s and f_roles and all(roles.get(r, ("fixed",))[0] == "fixed" for r in f_roles):
-            one = np.zeros((1, 1))
-            p1, p2 = self._fresnel_params(one)
-            self.fixed_f = np.empty(self.wi.shape[0])
-            _fixed_fresnel(self.wi, self.wo, kind, float(p1[0]), float(p2[0]), self.K,
+        if (has_s and f_roles and not self.lin_f0
+                and all(self.roles.get(r, ("fixed",))[0] == "fixed" for r in f_roles)):
+            p1, p2 = self._fresnel_params(np.zeros((1, 1)))
+            self.fixed_f = np.empty(self.pwi.shape[0])
+            _fixed_fresnel(self.pwi, self.pwo, kind, float(p1[0]), float(p2[0]), self.K,
                            self.fixed_f)
 
     def _column(self, theta, role, default=0.0):
@@ -167,28 +149,28 @@ class BatchLikelihood:
             p1 = p2 = np.zeros(theta.shape[0])
         return p1, p2
 
-    def __call__(self, theta: np.ndarray) -> np.ndarray:
+    def _run(self, theta, want):
         has_d, has_s, dist, corr, kind = self.flags
-        kd = self._diffuse(theta)
+        nw = theta.shape[0]
+        kd = self._kd0 if self.lin_kd else self._diffuse(theta)
         alpha = self._column(theta, "alpha", 1.0)
         p1, p2 = self._fresnel_params(theta)
-        post = self.post
-        n = post.layout.n_free
-        disc = np.zeros(theta.shape[0])
-        noise = np.zeros(theta.shape[0])
-        for j, name in enumerate(post.extra):
-            if name == "discrepancy":
-                disc = np.ascontiguousarray(theta[:, n + j])
-            else:
-                noise = np.ascontiguousarray(theta[:, n + j])
-        out = np.empty(theta.shape[0])
-        _loglike(self.wi, self.wo, self.y, self.inv_var, self.log_var, post.fref2_2d, self.mask,
-                 kd, alpha,
-                 np.ascontiguousarray(p1), np.ascontiguousarray(p2), self.fixed_f, disc, noise,
-                 has_d, has_s,
-                 dist, corr, kind, post.likelihood == "student_t", post.nu, post._c_t, self.K,
-                 out)
-        return out
+        disc2, noise2 = self.post.extra_variances(theta)
+        out = np.empty(nw)
+        mw = max(self.m, 1)
+        mean = np.zeros((nw if want else 1, mw))
+        linv = np.zeros((nw if want else 1, mw, mw))
+        kernel.loglike(self.geo, self.pw, self.seg, self.dbase, self.y, self.sig2, self.iv0,
+                       self.lv0, self.slv0, self.post.fref2_2d, self.mask, alpha,
+                       np.ascontiguousarray(p1), np.ascontiguousarray(p2), kd, disc2, noise2,
+                       self.fixed_f, has_d, has_s, dist, corr, kind, self.lin_kd, self.lin_f0,
+                       self.m, self.p0, self.mu0, self.lo, self.hi, self.student,
+                       self.post.nu, self.post._c_t, self.K, want, out, mean, linv)
+        return out + self.log_prior_const, mean, linv
+
+    def __call__(self, theta: np.ndarray) -> np.ndarray:
+        """ln p(y | θ) of natural rows ``theta`` (W, D) (amplitude columns ignored)."""
+        return self._run(theta, False)[0]
 
 
 _SPEC_ROLES = {"alpha": "alpha", "eta": "eta", "k": "k", "f0": "f0"}
@@ -197,7 +179,7 @@ _SPEC_ROLES = {"alpha": "alpha", "eta": "eta", "k": "k", "f0": "f0"}
 def compile_batch(post) -> BatchLikelihood | None:
     """A :class:`BatchLikelihood` for ``post``'s model, or ``None`` when not covered."""
     found = analyse(post)
-    return None if found is None else BatchLikelihood(post, *found)
+    return None if found is None else BatchLikelihood(post, found)
 
 
 def analyse(post):

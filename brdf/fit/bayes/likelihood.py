@@ -140,8 +140,8 @@ class LogPosterior:
             if self.linear_idx.size == n_free:  # nothing left to walk: sample them all
                 self._batch = GaussianBatch(self, found, [], forward)
                 self.linear_idx = np.zeros(0, dtype=int)
-        elif found is not None and forward is None:
-            self._batch = BatchLikelihood(self, *found)
+        elif found is not None:  # Student-t, with or without the instrument
+            self._batch = BatchLikelihood(self, found, forward)
         self.sampled_idx = np.setdiff1d(np.arange(n_free), self.linear_idx)
         self.linear_labels = [layout.labels[j] for j in self.linear_idx]
         self.sampled_labels = [layout.labels[j] for j in self.sampled_idx] + self.extra

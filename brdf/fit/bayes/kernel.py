@@ -1,0 +1,349 @@
+"""The log-likelihood of a batch of walkers in one compiled pass.
+
+emcee hands the log-posterior all walkers at once (``vectorize=True``).  Everything
+about a sample that does not depend on the parameters is computed ONCE per
+dataset (:func:`geometry`): the renormalised directions, the squared components
+of the half vector, |h|², cos θd, the cosines of the arms.  The kernel
+(:func:`loglike`) then loops over samples (and their aperture points) with the
+walkers innermost: per point it evaluates D, G and the Fresnel factor for a block
+of walkers side by side (a loop the compiler vectorises: the walkers are
+independent lanes), and per value it adds the weighted residual to each walker's
+running sums.  No (walkers, samples) temporary is formed; one thread runs the
+whole batch in blocks of :data:`BLOCK` walkers (``prange`` over blocks when numba
+has more threads).
+
+Per walker the arithmetic is that of :func:`brdf.models.kernels._geometry` and
+:func:`~brdf.models.kernels._fresnel` in the same order (the same compiled
+Fresnel function is called), and each walker's sums run over the samples in the
+same order as the model path: the values are those of the model walker by walker
+to float rounding (bitwise, for the Gaussian likelihood without the instrument,
+against the per-walker kernel this replaced).
+
+Likelihoods: Gaussian, with linear amplitudes (diffuse albedo, Schlick's f0)
+integrated out exactly (:mod:`.marginal` states the algebra), or Student-t; both
+with or without the instrument's aperture points (:mod:`.forward`) and the
+discrepancy / noise variance terms (:mod:`.likelihood`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ...models.kernels import _beckmann_m, _fresnel
+
+__all__ = ["geometry", "loglike", "BLOCK", "N_GEO"]
+
+_OPTS = dict(error_model="numpy", fastmath=False, cache=True)
+_LOG_2PI = math.log(2.0 * math.pi)
+
+#: walkers evaluated side by side (the inner, vectorised loop)
+BLOCK = 16
+#: columns of :func:`geometry`
+N_GEO = 13
+
+
+@njit(**_OPTS)
+def geometry(wi, wo, K, out):
+    """Parameter-free geometry of every direction pair into ``out`` (P, N_GEO).
+
+    Columns: wi_x, wi_y, wi_z², wi_z, wo_x, wo_y, wo_z², wo_z (renormalised as in
+    :func:`brdf.models.kernels._geometry`), h_x², h_y², h_z², |h|², cos θd (h = wi + wo).
+    """
+    for p in range(wi.shape[0]):
+        wix, wiy, wiz = wi[p, 0], wi[p, 1], wi[p, 2]
+        wox, woy, woz = wo[p, 0], wo[p, 1], wo[p, 2]
+        # the renormalisation of brdf.models.kernels._geometry, operation for operation
+        ni = K[1] * (K[2] + K[3] - (wix * wix + wiy * wiy + wiz * wiz))
+        no = K[1] * (K[2] + K[3] - (wox * wox + woy * woy + woz * woz))
+        wix, wiy, wiz = wix * ni, wiy * ni, wiz * ni
+        wox, woy, woz = wox * no, woy * no, woz * no
+        hx = wix + wox
+        hy = wiy + woy
+        hz = wiz + woz
+        h2 = hx * hx + hy * hy + hz * hz
+        out[p, 0] = wix
+        out[p, 1] = wiy
+        out[p, 2] = wiz * wiz
+        out[p, 3] = wiz
+        out[p, 4] = wox
+        out[p, 5] = woy
+        out[p, 6] = woz * woz
+        out[p, 7] = woz
+        out[p, 8] = hx * hx
+        out[p, 9] = hy * hy
+        out[p, 10] = hz * hz
+        out[p, 11] = h2
+        out[p, 12] = K[1] * math.sqrt(h2)
+
+
+@njit(inline="always", **_OPTS)
+def _ggx_g(gp, a2, ia2, norm, corr, K, g):
+    """D G / (4 cosθi cosθo) of one point for every walker (GGX); branch-free loops."""
+    wix, wiy, zi2, wiz = gp[0], gp[1], gp[2], gp[3]
+    wox, woy, zo2, woz = gp[4], gp[5], gp[6], gp[7]
+    hx2, hy2, hz2, h2 = gp[8], gp[9], gp[10], gp[11]
+    tiny, two = K[7], K[3]
+    if corr:
+        for w in range(a2.shape[0]):
+            ax2 = a2[w]
+            iax2 = ia2[w]
+            q = hx2 * iax2 + hy2 * iax2 + hz2
+            r = h2 / max(q, tiny)
+            ri = math.sqrt(zi2 + (ax2 * wix * wix + ax2 * wiy * wiy))
+            ro = math.sqrt(zo2 + (ax2 * wox * wox + ax2 * woy * woy))
+            g[w] = norm[w] * r * r / (two * (woz * ri + wiz * ro))
+    else:
+        for w in range(a2.shape[0]):
+            ax2 = a2[w]
+            iax2 = ia2[w]
+            q = hx2 * iax2 + hy2 * iax2 + hz2
+            r = h2 / max(q, tiny)
+            ri = math.sqrt(zi2 + (ax2 * wix * wix + ax2 * wiy * wiy))
+            ro = math.sqrt(zo2 + (ax2 * wox * wox + ax2 * woy * woy))
+            g[w] = norm[w] * r * r / ((wiz + ri) * (woz + ro))
+
+
+@njit(inline="always", **_OPTS)
+def _beckmann_g(gp, a2, ia2, norm, corr, K, g):
+    """D G / (4 cosθi cosθo) of one point for every walker (Beckmann)."""
+    wix, wiy, wiz = gp[0], gp[1], gp[3]
+    wox, woy, woz = gp[4], gp[5], gp[7]
+    hx2, hy2, hz2, h2 = gp[8], gp[9], gp[10], gp[11]
+    hzm = max(hz2, K[7])
+    for w in range(a2.shape[0]):
+        ax2 = a2[w]
+        iax2 = ia2[w]
+        tt = (hx2 * iax2 + hy2 * iax2) / hzm
+        r = h2 / hzm
+        d = norm[w] * math.exp(-tt) * r * r
+        mi = _beckmann_m(wiz, ax2 * wix * wix + ax2 * wiy * wiy, K)
+        mo = _beckmann_m(woz, ax2 * wox * wox + ax2 * woy * woy, K)
+        if corr:
+            den = K[4] * ((woz * mi + wiz * mo) - wiz * woz)
+        else:
+            den = K[4] * mi * mo
+        g[w] = d / den
+
+
+@njit(inline="always", **_OPTS)
+def _conductor(c, p1, p2, K, wt, g, s_b):
+    """s_b += wt g F_conductor(c) for every walker: :func:`_fresnel` kind 3, inlined flat."""
+    c2 = c * c
+    s2 = K[2] - c2
+    s4 = s2 * s2
+    for w in range(g.shape[0]):
+        t1 = p1[w] - s2
+        a2pb2 = math.sqrt(t1 * t1 + p2[w])
+        a = math.sqrt(max(K[1] * (a2pb2 + t1), K[0]))
+        term1 = a2pb2 + c2
+        term2 = K[3] * c * a
+        term3 = a2pb2 * c2 + s4
+        term4 = term2 * s2
+        s_b[w] += wt * g[w] * ((term1 - term2) * term3 / ((term1 + term2) * (term3 + term4)))
+
+
+@njit(inline="always", **_OPTS)
+def _spec_point(gp, wt, a2, ia2, norm, p1, p2, fixed, dist, corr, kind, lin_f0, K, g, s_a,
+                s_b):
+    """Add one aperture point's specular term (weight ``wt``) to the walkers' sums."""
+    c = gp[12]
+    n = a2.shape[0]
+    if dist == 0:
+        _ggx_g(gp, a2, ia2, norm, corr, K, g)
+    else:
+        _beckmann_g(gp, a2, ia2, norm, corr, K, g)
+    if lin_f0:  # Schlick with f0 integrated out: f = g (1 - t) f0 + g t
+        t = K[2] - c
+        t2 = t * t
+        t = t2 * t2 * t
+        for w in range(n):
+            s_a[w] += wt * g[w] * (K[2] - t)
+            s_b[w] += wt * g[w] * t
+    elif fixed >= 0.0:
+        for w in range(n):
+            s_b[w] += wt * g[w] * fixed
+    elif kind == 3:
+        _conductor(c, p1, p2, K, wt, g, s_b)
+    else:
+        for w in range(n):
+            s_b[w] += wt * g[w] * _fresnel(kind, c, p1[w], p2[w], K)
+
+
+@njit(inline="always", **_OPTS)
+def _finish(A, r, c, slv, m, p0, mu0, lo, hi, want, mean_row, linv_row):
+    """ln marginal likelihood of one walker from its sums (Cholesky of A, truncation)."""
+    for jj in range(m):
+        A[jj, jj] += p0[jj]
+        r[jj] += p0[jj] * mu0[jj]
+        c += p0[jj] * mu0[jj] * mu0[jj]
+    total = -0.5 * c - 0.5 * slv
+    if m == 0:
+        return total
+    L = np.zeros((m, m))
+    for jj in range(m):
+        s = A[jj, jj]
+        for kk in range(jj):
+            s -= L[jj, kk] * L[jj, kk]
+        if not s > 0.0:
+            return -math.inf
+        L[jj, jj] = math.sqrt(s)
+        for ii in range(jj + 1, m):
+            s2 = A[ii, jj]
+            for kk in range(jj):
+                s2 -= L[ii, kk] * L[jj, kk]
+            L[ii, jj] = s2 / L[jj, jj]
+    Li = np.zeros((m, m))  # L⁻¹, lower triangular
+    for jj in range(m):
+        Li[jj, jj] = 1.0 / L[jj, jj]
+        for ii in range(jj + 1, m):
+            s3 = 0.0
+            for kk in range(jj, ii):
+                s3 -= L[ii, kk] * Li[kk, jj]
+            Li[ii, jj] = s3 / L[ii, ii]
+    quad = 0.0
+    logdet = 0.0
+    z = np.zeros(m)
+    for ii in range(m):
+        s4 = 0.0
+        for kk in range(ii + 1):
+            s4 += Li[ii, kk] * r[kk]
+        z[ii] = s4
+        quad += s4 * s4
+        logdet += 2.0 * math.log(L[ii, ii])
+    total += 0.5 * quad - 0.5 * logdet + 0.5 * m * _LOG_2PI
+    for jj in range(m):  # mean = Liᵀ z; var_jj = Σ_k Li[k, jj]²
+        mu = 0.0
+        var = 0.0
+        for kk in range(jj, m):
+            mu += Li[kk, jj] * z[kk]
+            var += Li[kk, jj] * Li[kk, jj]
+        total += _mass(lo[jj], hi[jj], mu, math.sqrt(var))
+        if want:
+            mean_row[jj] = mu
+    if want:
+        for ii in range(m):
+            for kk in range(m):
+                linv_row[ii, kk] = Li[ii, kk]
+    return total
+
+
+@njit(inline="always", **_OPTS)
+def _mass(lo, hi, mu, sd):
+    """ln P(lo <= x <= hi) for x ~ N(mu, sd²), accurate in both tails."""
+    a = (lo - mu) / sd
+    b = (hi - mu) / sd
+    r2 = math.sqrt(2.0)
+    if a > 0.0:
+        p = 0.5 * (math.erfc(a / r2) - math.erfc(b / r2))
+    else:
+        p = 0.5 * (math.erfc(-b / r2) - math.erfc(-a / r2))
+    return math.log(p) if p > 0.0 else -math.inf
+
+
+@njit(parallel=True, **_OPTS)
+def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, slv0, fref2, mask, alpha, p1, p2, kdv, disc2,
+            noise2, fixed_f, has_d, has_s, dist, corr, kind, lin_kd, lin_f0, m, p0, mu0, lo,
+            hi, student, nu, c_t, K, want, out, mean_out, linv_out):
+    """ln likelihood of every walker into ``out`` (W,).
+
+    geo (P, N_GEO), pw (P,), seg (N + 1,): the aperture points of the samples, their
+    weights (0 below the horizon) and which points belong to which sample; dbase (N,):
+    Σ weights of a sample (the diffuse term's factor).  y, sig2, iv0 = 1/sig2,
+    lv0 = ln sig2, fref2, mask: (N, L); ``slv0`` = Σ ln sig2 over the masked values (used by walkers
+    without extra variance).  Per walker: alpha, p1, p2 (Fresnel, kernels'
+    convention), kdv (W, 1 or L) diffuse albedo, disc2, noise2.  ``fixed_f`` (P,):
+    the points' Fresnel factors when no walker changes them (empty otherwise).
+    Gaussian: ``m`` amplitudes integrated out (``lin_kd``: 1 shared or L per band,
+    then ``lin_f0``), prior precisions p0, means mu0, bounds lo / hi; with ``want``
+    the conditional mean (W, m) and L⁻¹ (W, m, m).  Student-t (``student``): ``nu``
+    and the constant ``c_t``; no amplitudes.
+    """
+    use_fixed = fixed_f.shape[0] > 0
+    n_w = alpha.shape[0]
+    n = seg.shape[0] - 1
+    n_l = y.shape[1]
+    per_band = kdv.shape[1] > 1 or (lin_kd and m - (1 if lin_f0 else 0) > 1)
+    c_s = m - 1  # column of f0 when it is linear
+    half_nu1 = 0.5 * (nu + 1.0)
+    n_blocks = (n_w + BLOCK - 1) // BLOCK
+    for b in prange(n_blocks):
+        w0 = b * BLOCK
+        nb = min(BLOCK, n_w - w0)
+        a2 = np.empty(nb)
+        ia2 = np.empty(nb)
+        norm = np.empty(nb)
+        extra = False
+        for w in range(nb):
+            a = alpha[w0 + w]
+            a2[w] = a * a
+            ia2[w] = 1.0 / a2[w]
+            norm[w] = K[5] / a2[w]
+            if disc2[w0 + w] != 0.0 or noise2[w0 + w] != 0.0:
+                extra = True
+        bp1 = p1[w0:w0 + nb]
+        bp2 = p2[w0:w0 + nb]
+        bd2 = disc2[w0:w0 + nb]
+        bn2 = noise2[w0:w0 + nb]
+        s_a = np.zeros(nb)
+        s_b = np.zeros(nb)
+        g = np.empty(nb)
+        c = np.zeros(nb)
+        slv = np.zeros(nb)
+        tot = np.zeros(nb)
+        A = np.zeros((nb, m, m))
+        r = np.zeros((nb, m))
+        for i in range(n):
+            for w in range(nb):
+                s_a[w] = 0.0
+                s_b[w] = 0.0
+            if has_s:
+                for p in range(seg[i], seg[i + 1]):
+                    wt = pw[p]
+                    if wt != 0.0:
+                        fx = fixed_f[p] if use_fixed else -1.0
+                        _spec_point(geo[p], wt, a2, ia2, norm, bp1, bp2, fx, dist, corr, kind,
+                                    lin_f0, K, g, s_a, s_b)
+            dd = dbase[i] * K[5]
+            for j in range(n_l):
+                if not mask[i, j]:
+                    continue
+                yv = y[i, j]
+                kj = j if kdv.shape[1] > 1 else 0
+                cd = j if per_band else 0
+                for w in range(nb):
+                    o = s_b[w]
+                    if has_d and not lin_kd:
+                        o += kdv[w0 + w, kj] * dd
+                    e = yv - o
+                    if extra:
+                        v = sig2[i, j] + bd2[w] * fref2[i, j] + bn2[w]
+                        iv = 1.0 / v
+                        lv = math.log(v)
+                    else:
+                        iv = iv0[i, j]
+                        lv = lv0[i, j]
+                    if student:
+                        tot[w] += c_t - 0.5 * lv - half_nu1 * math.log1p(e * e * iv / nu)
+                        continue
+                    slv[w] += lv
+                    c[w] += iv * e * e
+                    if lin_kd and has_d:
+                        A[w, cd, cd] += iv * dd * dd
+                        r[w, cd] += iv * dd * e
+                        if lin_f0:
+                            A[w, cd, c_s] += iv * dd * s_a[w]
+                            A[w, c_s, cd] += iv * dd * s_a[w]
+                    if lin_f0:
+                        A[w, c_s, c_s] += iv * s_a[w] * s_a[w]
+                        r[w, c_s] += iv * s_a[w] * e
+        for w in range(nb):
+            if student:
+                out[w0 + w] = tot[w]
+                continue
+            lv_w = slv[w] if extra else slv0
+            row = min(w0 + w, mean_out.shape[0] - 1)
+            out[w0 + w] = _finish(A[w], r[w], c[w], lv_w, m, p0, mu0, lo, hi, want,
+                                  mean_out[row], linv_out[row])
