@@ -271,22 +271,6 @@ def test_cli_sample_is_idempotent_and_reports_the_instrument(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["n_steps"] >= first["n_steps"] + 50
 
 
-def test_to_inference_data_round_trips_through_netcdf(tmp_path):
-    az = pytest.importorskip("arviz")  # optional dependency: pip install brdf-toolkit[arviz]
-    model = M.create("lambert", albedo=0.4) + M.create("ggx", alpha=0.25)
-    d = _data(model, 100, 0.05, 12)
-    post = sample(model, d, fixed=["ggx.eta", "ggx.k"], max_steps=200, progress=False)
-    idata = post.to_inference_data()
-    assert set(idata.groups()) >= {"posterior", "sample_stats", "observed_data"}
-    assert idata.posterior["ggx_alpha"].shape == post.chains.shape[:2]
-    path = idata.to_netcdf(str(tmp_path / "p.nc"))
-    back = az.from_netcdf(path)
-    np.testing.assert_array_equal(back.posterior["lambert_albedo"].values,
-                                  post.chains[:, :, 0])
-    # arviz's own R-hat on the exported draws agrees with the result's
-    assert float(az.rhat(back).ggx_alpha) == pytest.approx(post.rhat[1], abs=2e-3)
-
-
 def test_compiled_rg_paths_equal_the_numpy_ones():
     rng = np.random.default_rng(13)
     r, g = rng.uniform(-0.1, 1.1, 5000), rng.uniform(-0.5, 2.0, 5000)

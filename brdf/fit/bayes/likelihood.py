@@ -94,6 +94,9 @@ class LogPosterior:
         if fresnel not in FRESNEL_COORDINATES:
             raise BRDFValueError(f"fresnel must be one of {FRESNEL_COORDINATES}; got {fresnel!r}")
         self.layout, self.data, self.likelihood, self.nu = layout, data, likelihood, float(nu)
+        self._args = dict(likelihood=likelihood, nu=nu, discrepancy=discrepancy,
+                          batched=batched, fresnel=fresnel, forward=forward,
+                          reference=reference)
         self.priors: dict[str, Prior] = priors
         self.discrepancy = bool(discrepancy)
         self.forward = forward
@@ -176,6 +179,13 @@ class LogPosterior:
             if prior.kind in ("uniform", "normal") and not self.log_coord[how[1]]:
                 out.append(role)
         return out
+
+    def joint(self) -> LogPosterior:
+        """The same posterior with every parameter walked (no amplitude integrated out):
+        its density at a completed draw is the joint log posterior of that draw."""
+        if not self.linear:
+            return self
+        return LogPosterior(self.layout, self.data, self.priors, linear=False, **self._args)
 
     @property
     def linear(self) -> bool:

@@ -357,7 +357,7 @@ def sample(
     if po.light is not None:
         result.colour = result.colour_under(po.light, draws=po.colour_draws, seed=seed)
     if backend is not None:
-        result.store_summary()
+        result.save()
     return result
 
 

@@ -8,7 +8,8 @@
 - colour: the posterior's draws rendered under a chosen light give a credible
   interval of the material's sRGB colour and its CIEDE2000 spread
   (:meth:`Posterior.colour_under`);
-- ``report()`` text, ``to_dict()`` / JSON, a corner plot (PNG).
+- ``report()`` text, ``to_dict()`` / JSON, ``save(path)`` / ``Posterior.load(path)``
+  (the same object back), a corner plot (PNG), ``to_inference_data()`` (arviz).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 
 from ..._atomic import save_figure
 from ..._json import to_jsonable
-from ...errors import BRDFError
+from ...errors import BRDFError, BRDFFormatError, BRDFKeyError, BRDFValueError
 
 __all__ = ["Posterior", "predictive_coverage", "COLOUR_GEOMETRY", "ArvizMissingError"]
 
@@ -335,8 +336,15 @@ class Posterior:
         return save_figure(fig, path, dpi=90, bbox_inches="tight")
 
     def to_inference_data(self):
-        """An arviz ``InferenceData``: posterior (ensembles as chains), sample_stats,
-        observed_data; ``.to_netcdf(path)`` writes it.  Needs ``arviz``."""
+        """An arviz ``InferenceData``; ``.to_netcdf(path)`` writes it.  Needs ``arviz``.
+
+        Groups: ``posterior`` (the diagnosed draws, ensembles as chains: burn-in
+        removed, thinned, amplitudes completed; labels with ``.`` as ``_``),
+        ``sample_stats`` (``lp``: the joint log posterior density of each draw, in
+        the coordinates of a chain that walks every parameter; ``acceptance``: the
+        run's mean acceptance fraction) and ``observed_data`` (the training samples'
+        ``values`` and ``sigma``, zeros when the data carry none).
+        """
         try:
             import arviz as az
         except ImportError as exc:  # pragma: no cover - depends on the environment
@@ -345,21 +353,152 @@ class Posterior:
         ch = self.chains if self.chains is not None else self.draws[None]
         names = [lab.replace(".", "_") for lab in self.labels]
         posterior = {n: ch[:, :, j] for j, n in enumerate(names)}
+        joint = self.post.joint()
+        lp = joint(joint.coordinates(ch.reshape(-1, ch.shape[-1]))).reshape(ch.shape[:2])
         d = self.post.data
         obs = {"values": np.asarray(d.values), "sigma": np.asarray(d.sigma)
                if d.sigma is not None else np.zeros_like(np.asarray(d.values))}
-        stats = {"acceptance": np.full(ch.shape[:2], self.acceptance)}
-        idata = az.from_dict(posterior=posterior, observed_data=obs, sample_stats=stats,
-                             attrs={"model": self.start.model_name, "status": self.status,
-                                    "labels": ",".join(self.labels)})
-        return idata
+        stats = {"lp": lp, "acceptance": np.full(ch.shape[:2], self.acceptance)}
+        return az.from_dict(posterior=posterior, observed_data=obs, sample_stats=stats,
+                            attrs={"model": self.start.model_name, "status": self.status,
+                                   "labels": ",".join(self.labels)})
 
-    def store_summary(self) -> None:
-        """Write the JSON summary into the run group of the chain file."""
+    # ------------------------------------------------------------ files
+    def save(self, path: str | Path | None = None) -> Path:
+        """Store the result in its chain file, group ``/runs/<run>`` (beside the chains).
+
+        Writes the JSON summary (``to_dict()``, the attrs ``summary``, ``labels``,
+        ``model``) and, in ``posterior/``, everything :meth:`load` needs to give the
+        same object back: the draws, the diagnosed chains, τ, ESS, R-hat, the
+        least-squares start and the training samples.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            A chain file (created when missing); default the run's own ``backend``.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
         import h5py
 
-        with h5py.File(self.backend, "a") as f:
+        from ... import _hdf5
+        from .chains import _check_kind
+
+        if path is None and self.backend is None:
+            raise BRDFValueError("path must be given: this posterior has no chain file "
+                                 "(backend=None); expected e.g. save('chains.h5')")
+        path = Path(self.backend if path is None else path)
+        if path.exists():
+            with _hdf5.open_untrusted(path) as f:
+                _check_kind(f, path)
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with _hdf5.atomic_h5(path, "chains"):
+                pass  # a new, empty chain file of the current format
+        st = self.start
+        d = self.post.data
+        with h5py.File(path, "a") as f:
             g = f.require_group(f"runs/{self.run}")
             g.attrs["summary"] = self.to_json()
             g.attrs["labels"] = json.dumps(self.labels)
-            g.attrs["model"] = json.dumps(to_jsonable(self.start.model.to_dict()))
+            g.attrs["model"] = json.dumps(to_jsonable(st.model.to_dict()))
+            if "posterior" in g:
+                del g["posterior"]
+            p = g.create_group("posterior")
+            p.attrs["start"] = st.to_json()
+            arrays = {"draws": self.draws, "tau": self.tau, "ess": self.ess,
+                      "ess_tail": self.ess_tail, "rhat": self.rhat,
+                      "start_theta": st.theta, "start_covariance": st.covariance,
+                      "start_correlation": st.correlation,
+                      "wi": d.wi, "wo": d.wo, "values": d.values, "mask": d.mask}
+            if self.chains is not None:
+                arrays["chains"] = self.chains
+            if d.sigma is not None:
+                arrays["sigma"] = d.sigma
+            if d.wavelengths is not None:
+                arrays["wavelengths"] = d.wavelengths
+            if st.wavelengths is not None:
+                arrays["start_wavelengths"] = st.wavelengths
+            for k, v in arrays.items():
+                p.create_dataset(k, data=np.asarray(v))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, run: str = "default") -> Posterior:
+        """Read a result written by :meth:`save` back as the :class:`Posterior` it was.
+
+        Summaries, diagnostics, the verdict, ``to_dict()``, ``report()``, the
+        corner plot, ``colour_under`` and ``to_inference_data`` work as on the
+        saved object (the likelihood is rebuilt from the stored training samples;
+        the instrument's aperture model is not stored, so the rebuilt likelihood
+        is the ideal-point one: ``options["instrument"]`` says what the run used).
+
+        Raises
+        ------
+        BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError
+        """
+        from ... import _hdf5
+        from ..data import FitData
+        from ..result import _from_dict
+        from .chains import _check_kind
+        from .likelihood import LogPosterior
+        from .priors import Prior
+
+        path = Path(path)
+        label = repr(str(path))
+        with _hdf5.open_untrusted(path) as f:
+            _check_kind(f, path)
+            runs = sorted(f["runs"]) if "runs" in f else []
+            g = f.get(f"runs/{run}/posterior")
+            if g is None:
+                stored = [r for r in runs if f"runs/{r}/posterior" in f]
+                raise BRDFKeyError(f"{label} holds no saved posterior of run {run!r}; "
+                                   f"saved runs: {stored}")
+            try:
+                summ = json.loads(f[f"runs/{run}"].attrs["summary"])
+                start_d = json.loads(g.attrs["start"])
+                arr = {k: np.asarray(_hdf5.read(g[k], label)) for k in g}
+            except (KeyError, ValueError, TypeError) as exc:
+                raise BRDFFormatError(f"file {label}: posterior of run {run!r} is incomplete "
+                                      f"or corrupt ({type(exc).__name__}); expected what "
+                                      "Posterior.save writes") from None
+        start = _from_dict(start_d, arr["start_theta"], arr["start_covariance"],
+                           arr["start_correlation"], arr.get("start_wavelengths"), path)
+        data = FitData(wi=arr["wi"], wo=arr["wo"], wavelengths=arr.get("wavelengths"),
+                       values=arr["values"], sigma=arr.get("sigma"),
+                       mask=arr["mask"].astype(bool), path=path)
+        o = summ.get("options") or {}
+        inf = {"lo": -np.inf, "hi": np.inf}  # JSON stores an infinite bound as null
+        pri = {k: Prior(**{f: inf[f] if x is None and f in inf else x for f, x in v.items()})
+               for k, v in (o.get("priors") or {}).items()}
+        lp = LogPosterior(start.layout, data, pri, likelihood=o.get("likelihood", "gaussian"),
+                          nu=o.get("nu", 4.0), discrepancy=bool(o.get("discrepancy")),
+                          linear=bool(o.get("linear")), fresnel=o.get("fresnel", "eta_k"),
+                          reference=start.model)
+
+        def per_label(key, fill=np.nan):
+            if key in arr:
+                return arr[key]
+            v = summ.get(key) or {}
+            return np.array([fill if v.get(lab) is None else v[lab] for lab in summ["labels"]])
+
+        def num(v):
+            return float("nan") if v is None else v
+
+        return cls(
+            labels=list(summ["labels"]), draws=arr["draws"], post=lp, start=start,
+            tau=per_label("tau"), ess=per_label("ess"), ess_tail=per_label("ess_tail"),
+            rhat=per_label("rhat"), acceptance=num(summ.get("acceptance")),
+            converged=bool(summ["converged"]), reason=str(summ["reason"]),
+            n_steps=int(summ["n_steps"]), burn=int(summ["burn"]), thin=int(summ["thin"]),
+            n_walkers=int(summ["n_walkers"]), n_ensembles=int(summ["n_ensembles"]),
+            wall_seconds=num(summ.get("wall_seconds")),
+            fit_seconds=num(summ.get("fit_seconds")),
+            steps_per_second=num(summ.get("steps_per_second")),
+            coverage=summ.get("predictive_check"), n_train=int(summ["n_train"]),
+            n_heldout=int(summ["n_heldout"]), backend=summ.get("backend"), run=run,
+            options=o, colour=summ.get("colour"), chains=arr.get("chains"),
+            tau_report=summ.get("tau_report") or {})
