@@ -88,15 +88,42 @@ def _peer(data, max_steps: int, seed: int = 0, chunk: int = 200) -> dict:
 
 
 def _emcee_overhead(n_steps: int, seed: int = 0) -> float:
-    """Steps/s of emcee alone: 32 walkers, a vectorised log-probability that costs nothing."""
+    """Steps/s of emcee alone: 32 walkers, the sampler's moves (differential evolution),
+    a vectorised log-probability that costs nothing."""
     import emcee
 
+    from ..fit.bayes.mcmc import _moves
+
     rng = np.random.default_rng(seed)
-    s = emcee.EnsembleSampler(32, 3, lambda p: -0.5 * np.sum(p * p, axis=1), vectorize=True)
+    s = emcee.EnsembleSampler(32, 3, lambda p: -0.5 * np.sum(p * p, axis=1), vectorize=True,
+                              moves=_moves("de"))
     s.random_state = np.random.RandomState(seed).get_state()
     t0 = time.perf_counter()
     s.run_mcmc(rng.standard_normal((32, 3)), n_steps, progress=False)
     return n_steps / (time.perf_counter() - t0)
+
+
+def _log_posterior_cost(post, repeat: int = 200) -> dict:
+    """Microseconds of one log-posterior call on 16 walkers (half an ensemble: emcee's
+    red-blue moves call it twice a step), whole and its compiled likelihood alone."""
+    lp = post.post
+    flat = post.chains.reshape(-1, post.chains.shape[-1])
+    s = lp.coordinates(flat[np.linspace(0, flat.shape[0] - 1, 16).astype(int)])
+    theta = lp.natural(s)
+
+    def best(f):
+        f()
+        out = np.inf
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(repeat // 5):
+                f()
+            out = min(out, (time.perf_counter() - t0) / (repeat // 5))
+        return 1e6 * out
+
+    return {"log_posterior_us": best(lambda: lp(s)),
+            "likelihood_kernel_us": best(lambda: lp._batch(theta)),
+            "n_values": int(np.sum(lp.data.mask))}
 
 
 def _run_record(post, wall=None) -> dict:
@@ -136,7 +163,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     repeat = 1 if quick else 3
     budget = 300 if quick else 1000
     peer_steps = 600 if quick else 2000
-    runs, rate, rate_stretch, peer, old = [], [], [], [], []
+    runs, rate, rate_stretch, peer, old, cost = [], [], [], [], [], []
     with numba_threads(1):
         sample("ggx", data, max_steps=20, n_ensembles=1, progress=False)  # compile, cache
         for i in range(repeat):  # interleaved: ours, peers, ours, peers ...
@@ -147,6 +174,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
             fixed = sample("ggx", data, ess_target=1e12, max_steps=budget, check_every=budget,
                            n_ensembles=1, progress=False, seed=i, threads=1)
             rate.append(float(fixed.steps_per_second))
+            cost.append(_log_posterior_cost(fixed))
             st = sample("ggx", data, ess_target=1e12, max_steps=budget, check_every=budget,
                         n_ensembles=1, moves="stretch", progress=False, seed=i, threads=1)
             rate_stretch.append(float(st.steps_per_second))
@@ -178,15 +206,23 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     notes = [f"{repeat} runs of 4 ensembles x 32 walkers until bulk and tail ESS >= "
              f"{TARGET_ESS:g} and R-hat < 1.01 (at most 5000 steps); steps/s over a fixed "
              f"{budget}-step budget of one ensemble; one numba thread; medians",
-             f"emcee alone (a log-probability costing nothing) runs {overhead:.0f} steps/s on "
+             f"emcee alone (its DE moves, a log-probability costing nothing) runs "
+             f"{overhead:.0f} steps/s on "
              f"this machine now: the ceiling of any emcee-based sampler here"]
     sps_stretch = float(np.median(rate_stretch))
     notes.append(f"steps/s with the DE moves (the default) {sps:.0f}, with emcee's stretch move "
                  f"{sps_stretch:.0f}: DE costs more per step and mixes better per second")
+    lp_us = float(np.median([c["log_posterior_us"] for c in cost]))
+    kern_us = float(np.median([c["likelihood_kernel_us"] for c in cost]))
+    step_us = 1e6 / sps
+    notes.append(f"where a step's {step_us:.0f} us go: emcee's DE moves alone "
+                 f"{1e6 / overhead:.0f} us; 2 log-posterior calls of 16 walkers "
+                 f"{2 * lp_us:.0f} us (of which the compiled likelihood {2 * kern_us:.0f} us, "
+                 f"{32 * cost[0]['n_values']} model values a step); the rest (emcee's "
+                 f"bookkeeping around our calls) {step_us - 1e6 / overhead - 2 * lp_us:.0f} us")
     if sps < 1000:
-        notes.append(f"steps/s target missed: {sps:.0f} steps/s; the likelihood and the moves "
-                     f"take {100 * (1 - sps / overhead):.0f} % of each step, emcee's loop the "
-                     "rest")
+        notes.append(f"steps/s target missed: {sps:.0f} steps/s; emcee's moves alone cap it at "
+                     f"{overhead:.0f} here now")
     notes.append(f"same posterior as before issue 16 ((eta, k) coordinates, stretch move), same "
                  f"verdict: time to ESS {TARGET_ESS:g} {old_rel} {old_t:.3g} s "
                  + ("" if old_rel == "=" else f"(not converged within {peer_steps} steps: "
@@ -217,6 +253,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
         met=bool(sps >= 1000 and t_ess <= 15.0), headline=head,
         figures={"steps_per_second": sps, "steps_per_second_stretch": sps_stretch,
                  "emcee_overhead_steps_per_second": overhead,
+                 "log_posterior_us_16_walkers": lp_us, "likelihood_kernel_us_16_walkers": kern_us,
                  "peer_steps_per_second": peer_sps, "peer_seconds_to_target_ess": peer_t,
                  "peer_reached": peer_rel == "=", "before_seconds_to_target_ess": old_t,
                  "before_converged": old_rel == "=",

@@ -13,7 +13,7 @@ from scipy import stats
 import brdf.models as M
 from brdf.errors import BRDFKeyError, BRDFValueError
 from brdf.fit import sample
-from brdf.fit.bayes.likelihood import LogPosterior
+from brdf.fit.bayes.likelihood import LogPosterior, _prepare
 from brdf.fit.bayes.priors import Prior, default_prior, resolve_priors
 from brdf.fit.data import as_fit_data
 from brdf.fit.layout import Layout
@@ -82,6 +82,36 @@ def test_batched_kernel_equals_walker_by_walker(discrepancy, likelihood, with_si
         # 37 walkers: two full blocks of the kernel and a partial one
         s = fast.coordinates(theta0)[None] + 0.01 * rng.standard_normal((37, fast.ndim))
         np.testing.assert_allclose(fast(s), slow(s), rtol=1e-11)
+
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_compiled_coordinates_and_prior_equal_the_numpy_ones(noise):
+    """The fused natural-values + prior pass against natural() and log_prior(), bitwise,
+    with walkers outside the box and outside the (r, g) map's domain."""
+    model = M.create("ggx", alpha=0.2, eta=1.2, k=3.0)
+    d = _data(model, 80, 0.05, 4)
+    if noise:
+        d["sigma"] = None
+    fd = as_fit_data(d)
+    lay = Layout(model, None)
+    pri = resolve_priors(lay.decls, lay.free_names(), None)
+    post = LogPosterior(lay, fd, pri, fresnel="rg", discrepancy=True)
+    assert post._fast is not None and post.rg is not None
+    rng = np.random.default_rng(5)
+    theta0 = np.array([0.2, 1.2, 3.0, 0.01] + ([0.01] if noise else []))
+    s = post.coordinates(theta0)[None] + 0.3 * rng.standard_normal((40, post.ndim))
+    s[:3, 1] = [-0.2, 1.3, 0.999]  # r outside (0, 1) and near its edge
+    s[3, 0] = 5.0  # ln alpha beyond the box
+    ref_theta = post.natural(s)
+    ref_lp = post.log_prior(s, ref_theta)
+    assert np.sum(np.isfinite(ref_lp)) >= 10 and np.sum(~np.isfinite(ref_lp)) >= 4
+    theta, lp = np.empty_like(ref_theta), np.empty(40)
+    _prepare(s, *post._fast, theta, lp)
+    np.testing.assert_array_equal(theta, ref_theta)
+    np.testing.assert_array_equal(lp, ref_lp)
+    numpy_path = LogPosterior(lay, fd, pri, fresnel="rg", discrepancy=True)
+    numpy_path._fast = None
+    np.testing.assert_array_equal(post(s), numpy_path(s))
 
 
 def test_outside_the_prior_is_minus_infinity_without_evaluating():

@@ -70,35 +70,42 @@ def log_jacobian(r, eta, k):
     return np.where(np.isfinite(out), out, -np.inf)
 
 
+@njit(inline="always", cache=True)
+def rg_one(ri, gi):  # pragma: no cover - compiled
+    """(eta, k) of one (r, g); NaN outside the map's domain."""
+    if not (ri > 0.0 and ri < 1.0):
+        return math.nan, math.nan
+    sr = math.sqrt(ri)
+    n_min = (1.0 - ri) / (1.0 + ri)
+    n_max = (1.0 + sr) / (1.0 - sr)
+    e = gi * n_min + (1.0 - gi) * n_max
+    k2 = (ri * (e + 1.0) ** 2 - (e - 1.0) ** 2) / (1.0 - ri)
+    if k2 >= 0.0 and e > 0.0 and math.isfinite(e):
+        return e, math.sqrt(k2)
+    return math.nan, math.nan
+
+
+@njit(inline="always", cache=True)
+def uniform_one(ri, e, kk, c, lo_e, hi_e, lo_k, hi_k):  # pragma: no cover - compiled
+    """ln uniform(eta) uniform(k) + ln Jacobian at one point; ``c`` = -ln of the widths."""
+    if not (e >= lo_e and e <= hi_e and kk >= lo_k and kk <= hi_k and kk > 0.0):
+        return -math.inf
+    sr = math.sqrt(ri)
+    span = (1.0 + sr) / (1.0 - sr) - (1.0 - ri) / (1.0 + ri)
+    return c + math.log(span) + math.log(2.0 * e) - math.log(kk) - 2.0 * math.log1p(-ri)
+
+
 @njit(cache=True)
 def _rg_to_eta_k_fast(r, g, eta, k):  # pragma: no cover - compiled
     for i in range(r.shape[0]):
-        ri, gi = r[i], g[i]
-        eta[i] = math.nan
-        k[i] = math.nan
-        if not (ri > 0.0 and ri < 1.0):
-            continue
-        sr = math.sqrt(ri)
-        n_min = (1.0 - ri) / (1.0 + ri)
-        n_max = (1.0 + sr) / (1.0 - sr)
-        e = gi * n_min + (1.0 - gi) * n_max
-        k2 = (ri * (e + 1.0) ** 2 - (e - 1.0) ** 2) / (1.0 - ri)
-        if k2 >= 0.0 and e > 0.0 and math.isfinite(e):
-            eta[i] = e
-            k[i] = math.sqrt(k2)
+        eta[i], k[i] = rg_one(r[i], g[i])
 
 
 @njit(cache=True)
 def _uniform_log_prior(r, eta, k, lo_e, hi_e, lo_k, hi_k, out):  # pragma: no cover
     c = -math.log(hi_e - lo_e) - math.log(hi_k - lo_k)
     for i in range(r.shape[0]):
-        e, kk, ri = eta[i], k[i], r[i]
-        if not (e >= lo_e and e <= hi_e and kk >= lo_k and kk <= hi_k and kk > 0.0):
-            out[i] = -math.inf
-            continue
-        sr = math.sqrt(ri)
-        span = (1.0 + sr) / (1.0 - sr) - (1.0 - ri) / (1.0 + ri)
-        out[i] = c + math.log(span) + math.log(2.0 * e) - math.log(kk) - 2.0 * math.log1p(-ri)
+        out[i] = uniform_one(r[i], eta[i], k[i], c, lo_e, hi_e, lo_k, hi_k)
 
 
 def rg_to_eta_k_fast(r: np.ndarray, g: np.ndarray):

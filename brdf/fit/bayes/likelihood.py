@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from scipy.special import gammaln
 
 from ...errors import BRDFValueError
@@ -53,6 +54,40 @@ LIKELIHOODS = ("gaussian", "student_t")
 FRESNEL_COORDINATES = ("rg", "eta_k")
 DISCREPANCY_RANGE = (1e-4, 1.0)
 NOISE_RANGE = (1e-6, 10.0)  # times max |y|
+
+
+@njit(cache=True)
+def _prepare(s, sampled_idx, log_coord, n_free, noise_scale, je, jk, ci, box_cols, box_lo,
+             box_hi, const, rg_c, rg_box, theta, lp):  # pragma: no cover - compiled
+    """:meth:`LogPosterior.natural` and :meth:`LogPosterior.log_prior` of a batch in one
+    pass, for box priors (flat in the sampler's coordinates) and uniform priors on a
+    conductor's (eta, k) sampled as (r, g) (``je`` < 0: none); ``noise_scale`` > 0
+    scales the last (noise) column."""
+    n_w = s.shape[0]
+    n_s = sampled_idx.shape[0]
+    n_full = theta.shape[1]
+    for w in range(n_w):
+        for j in range(n_free):
+            theta[w, j] = math.nan
+        for c in range(n_s):
+            j = sampled_idx[c]
+            theta[w, j] = math.exp(s[w, c]) if log_coord[j] else s[w, c]
+        for j in range(n_free, n_full):
+            theta[w, j] = math.exp(s[w, n_s + j - n_free])
+        if noise_scale > 0.0:
+            theta[w, n_full - 1] *= noise_scale
+        v = const
+        for b in range(box_cols.shape[0]):
+            x = s[w, box_cols[b]]
+            if not (x >= box_lo[b] and x <= box_hi[b]):
+                v = -math.inf
+        if je >= 0:
+            e, k = fresnel_rg.rg_one(theta[w, je], theta[w, jk])
+            theta[w, je] = e
+            theta[w, jk] = k
+            v = v + fresnel_rg.uniform_one(s[w, ci], e, k, rg_c, rg_box[0], rg_box[1],
+                                           rg_box[2], rg_box[3])
+        lp[w] = v
 
 
 class LogPosterior:
@@ -149,6 +184,7 @@ class LogPosterior:
         self.linear_labels = [layout.labels[j] for j in self.linear_idx]
         self.sampled_labels = [layout.labels[j] for j in self.sampled_idx] + self.extra
         self.ndim = self.sampled_idx.size + len(self.extra)
+        self._fast = self._fast_plan()
 
     # ------------------------------------------------------------ set-up
     def free_name_of(self, j: int) -> str:
@@ -262,6 +298,29 @@ class LogPosterior:
 
     def model_at(self, theta: np.ndarray):
         return with_values(self.layout.model, self.values(theta))
+
+    def _fast_plan(self):
+        """Arguments of :func:`_prepare` when the priors allow it (else ``None``)."""
+        if self._batch is None:
+            return None
+        self._prior_plan()
+        if self._general:
+            return None
+        je = jk = ci = -1
+        rg_c, rg_box = 0.0, np.zeros(4)
+        if self.rg is not None:
+            je, jk = self.rg
+            pe, pk = self.priors[self.free_name_of(je)], self.priors[self.free_name_of(jk)]
+            if not pe.kind == pk.kind == "uniform":
+                return None
+            ci = int(np.searchsorted(self.sampled_idx, je))
+            (lo_e, hi_e), (lo_k, hi_k) = pe.support, pk.support
+            rg_c = -math.log(hi_e - lo_e) - math.log(hi_k - lo_k)
+            rg_box = np.array([lo_e, hi_e, lo_k, hi_k], float)
+        cols, lo, hi, const = self._box
+        return (np.ascontiguousarray(self.sampled_idx, dtype=np.int64), self.log_coord,
+                self.layout.n_free, self._noise_scale if self.noise else 0.0, je, jk, ci,
+                cols.astype(np.int64), lo, hi, float(const), rg_c, rg_box)
 
     # ------------------------------------------------------------- prior
     def _prior_plan(self):
@@ -401,8 +460,18 @@ class LogPosterior:
     def __call__(self, s: np.ndarray) -> np.ndarray:
         """ln posterior of walkers ``s`` (W, ndim) -> (W,) (emcee ``vectorize=True``)."""
         s = np.atleast_2d(np.asarray(s, dtype=float))
-        theta = self.natural(s)
-        lp = self.log_prior(s, theta)
+        if self._fast is not None:  # natural values and prior in one compiled pass
+            theta = np.empty((s.shape[0], self.layout.n_free + len(self.extra)))
+            lp = np.empty(s.shape[0])
+            _prepare(np.ascontiguousarray(s), *self._fast, theta, lp)
+            ok = lp > -np.inf
+            if ok.all():
+                ll = self._batch(theta)
+                self.n_evals += s.shape[0]
+                return lp + np.where(np.isfinite(ll), ll, -np.inf)
+        else:
+            theta = self.natural(s)
+            lp = self.log_prior(s, theta)
         ok = np.isfinite(lp)
         if self._batch is not None:
             if ok.any():
