@@ -100,7 +100,7 @@ class BatchLikelihood:
         self.lo = self.hi = self.p0 = self.mu0 = np.zeros(0)
         self.log_prior_const = 0.0
         self.fixed_f = np.zeros(0)
-        self._kd0 = np.zeros((1, 1))
+        self._cfg = None  # the kernel's configuration, built at the first call
         self._fixed_factors()
 
     def _fixed_factors(self):
@@ -122,18 +122,6 @@ class BatchLikelihood:
             return np.ascontiguousarray(theta[:, how[1]])
         return np.full(theta.shape[0], float(how[1]))
 
-    def _diffuse(self, theta):
-        """kd per walker: (W, 1) shared or (W, L) per band."""
-        how = self.roles.get("kd")
-        w = theta.shape[0]
-        if how is None:
-            return np.zeros((w, 1))
-        if how[0] == "col":
-            return np.ascontiguousarray(theta[:, how[1]][:, None])
-        if how[0] == "cols":
-            return np.ascontiguousarray(theta[:, how[1]:how[1] + how[2]])
-        return np.ascontiguousarray(np.broadcast_to(np.atleast_1d(how[1]), (w, np.size(how[1]))))
-
     def _fresnel_params(self, theta):
         """(p1, p2) per walker in the kernels' convention (brdf.models.kernels._fresnel)."""
         kind = self.flags[4]
@@ -149,24 +137,57 @@ class BatchLikelihood:
             p1 = p2 = np.zeros(theta.shape[0])
         return p1, p2
 
-    def _run(self, theta, want):
+    def _config(self):
+        """The kernel's integer and float configuration (:data:`.kernel.ICFG`, ``FCFG``)."""
         has_d, has_s, dist, corr, kind = self.flags
-        nw = theta.shape[0]
-        kd = self._kd0 if self.lin_kd else self._diffuse(theta)
-        alpha = self._column(theta, "alpha", 1.0)
-        p1, p2 = self._fresnel_params(theta)
-        disc2, noise2 = self.post.extra_variances(theta)
-        out = np.empty(nw)
+        post = self.post
+        n = post.layout.n_free
+        cols, vals = {}, {}
+        for role, default in (("alpha", 1.0), ("eta", 1.0), ("k", 0.0), ("f0", 0.0)):
+            how = self.roles.get(role)
+            cols[role] = how[1] if how is not None and how[0] == "col" else -1
+            vals[role] = float(how[1]) if how is not None and how[0] == "fixed" else default
+        how = self.roles.get("kd")
+        kd_fixed = np.zeros(1)
+        if how is None:
+            kd_mode, kd_col, kd_n = 0, -1, 1
+        elif how[0] == "col":
+            kd_mode, kd_col, kd_n = 1, how[1], 1
+        elif how[0] == "cols":
+            kd_mode, kd_col, kd_n = 2, how[1], how[2]
+        else:
+            kd_fixed = np.ascontiguousarray(np.atleast_1d(how[1]), dtype=np.float64)
+            kd_mode, kd_col, kd_n = 3, -1, kd_fixed.size
+        extra = {name: n + j for j, name in enumerate(post.extra)}
+        icfg = dict(has_d=has_d, has_s=has_s, dist=dist, corr=corr, kind=kind,
+                    lin_kd=self.lin_kd, lin_f0=self.lin_f0, m=self.m, student=self.student,
+                    c_alpha=cols["alpha"], c_eta=cols["eta"], c_k=cols["k"], c_f0=cols["f0"],
+                    kd_mode=kd_mode, kd_col=kd_col, kd_n=kd_n,
+                    c_disc=extra.get("discrepancy", -1), c_noise=extra.get("noise", -1))
+        fcfg = dict(slv0=self.slv0, nu=post.nu, c_t=post._c_t, v_alpha=vals["alpha"],
+                    v_eta=vals["eta"], v_k=vals["k"], v_f0=vals["f0"])
         mw = max(self.m, 1)
-        mean = np.zeros((nw if want else 1, mw))
-        linv = np.zeros((nw if want else 1, mw, mw))
+        return (np.array([int(icfg[k]) for k in kernel.ICFG], dtype=np.int64),
+                np.array([float(fcfg[k]) for k in kernel.FCFG]), kd_fixed,
+                np.zeros((1, mw)), np.zeros((1, mw, mw)))
+
+    def _run(self, theta, want):
+        if self._cfg is None:
+            self._cfg = self._config()
+        icfg, fcfg, kd_fixed, mean, linv = self._cfg
+        theta = np.ascontiguousarray(theta, dtype=np.float64)
+        nw = theta.shape[0]
+        out = np.empty(nw)
+        if want:
+            mw = max(self.m, 1)
+            mean, linv = np.zeros((nw, mw)), np.zeros((nw, mw, mw))
         kernel.loglike(self.geo, self.pw, self.seg, self.dbase, self.y, self.sig2, self.iv0,
-                       self.lv0, self.slv0, self.post.fref2_2d, self.mask, alpha,
-                       np.ascontiguousarray(p1), np.ascontiguousarray(p2), kd, disc2, noise2,
-                       self.fixed_f, has_d, has_s, dist, corr, kind, self.lin_kd, self.lin_f0,
-                       self.m, self.p0, self.mu0, self.lo, self.hi, self.student,
-                       self.post.nu, self.post._c_t, self.K, want, out, mean, linv)
-        return out + self.log_prior_const, mean, linv
+                       self.lv0, self.post.fref2_2d, self.mask, theta, icfg, fcfg, kd_fixed,
+                       self.fixed_f, self.p0, self.mu0, self.lo, self.hi, self.K, want, out,
+                       mean, linv)
+        if self.log_prior_const:
+            out += self.log_prior_const
+        return out, mean, linv
 
     def __call__(self, theta: np.ndarray) -> np.ndarray:
         """ln p(y | θ) of natural rows ``theta`` (W, D) (amplitude columns ignored)."""

@@ -243,29 +243,49 @@ def _mass(lo, hi, mu, sd):
     return math.log(p) if p > 0.0 else -math.inf
 
 
+#: layout of the integer configuration of :func:`loglike`
+ICFG = ("has_d", "has_s", "dist", "corr", "kind", "lin_kd", "lin_f0", "m", "student",
+        "c_alpha", "c_eta", "c_k", "c_f0", "kd_mode", "kd_col", "kd_n", "c_disc", "c_noise")
+#: layout of its float configuration (the v_* are the values of roles without a column)
+FCFG = ("slv0", "nu", "c_t", "v_alpha", "v_eta", "v_k", "v_f0")
+
+
+@njit(inline="always", **_OPTS)
+def _role(theta, w, col, value):
+    return theta[w, col] if col >= 0 else value
+
+
 @njit(parallel=True, **_OPTS)
-def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, slv0, fref2, mask, alpha, p1, p2, kdv, disc2,
-            noise2, fixed_f, has_d, has_s, dist, corr, kind, lin_kd, lin_f0, m, p0, mu0, lo,
-            hi, student, nu, c_t, K, want, out, mean_out, linv_out):
-    """ln likelihood of every walker into ``out`` (W,).
+def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, fref2, mask, theta, icfg, fcfg, kd_fixed,
+            fixed_f, p0, mu0, lo, hi, K, want, out, mean_out, linv_out):
+    """ln likelihood of every walker (rows of natural values ``theta``) into ``out`` (W,).
 
     geo (P, N_GEO), pw (P,), seg (N + 1,): the aperture points of the samples, their
     weights (0 below the horizon) and which points belong to which sample; dbase (N,):
     Σ weights of a sample (the diffuse term's factor).  y, sig2, iv0 = 1/sig2,
-    lv0 = ln sig2, fref2, mask: (N, L); ``slv0`` = Σ ln sig2 over the masked values (used by walkers
-    without extra variance).  Per walker: alpha, p1, p2 (Fresnel, kernels'
-    convention), kdv (W, 1 or L) diffuse albedo, disc2, noise2.  ``fixed_f`` (P,):
-    the points' Fresnel factors when no walker changes them (empty otherwise).
-    Gaussian: ``m`` amplitudes integrated out (``lin_kd``: 1 shared or L per band,
-    then ``lin_f0``), prior precisions p0, means mu0, bounds lo / hi; with ``want``
-    the conditional mean (W, m) and L⁻¹ (W, m, m).  Student-t (``student``): ``nu``
-    and the constant ``c_t``; no amplitudes.
+    lv0 = ln sig2, fref2, mask: (N, L).  ``icfg`` / ``fcfg``: the model's kernel roles
+    and the likelihood (:data:`ICFG`, :data:`FCFG`): the column of each role in
+    ``theta`` (-1: the fixed value ``v_*``), the diffuse albedo's mode (0 none, 1 one
+    column, 2 one column per band, 3 fixed ``kd_fixed``), the columns of the
+    discrepancy and noise terms (-1: absent), ``slv0`` = Σ ln sig2 over the masked
+    values (for walkers without extra variance).  ``fixed_f`` (P,): the points'
+    Fresnel factors when no walker changes them (empty otherwise).  Gaussian: ``m``
+    amplitudes integrated out (``lin_kd``: 1 shared or L per band, then ``lin_f0``),
+    prior precisions p0, means mu0, bounds lo / hi; with ``want`` the conditional mean
+    (W, m) and L⁻¹ (W, m, m).  Student-t (``student``): ``nu`` and the constant
+    ``c_t``; no amplitudes.
     """
+    has_d, has_s, dist, corr = icfg[0] != 0, icfg[1] != 0, icfg[2], icfg[3] != 0
+    kind, lin_kd, lin_f0, m, student = icfg[4], icfg[5] != 0, icfg[6] != 0, icfg[7], icfg[8] != 0
+    c_alpha, c_eta, c_k, c_f0 = icfg[9], icfg[10], icfg[11], icfg[12]
+    kd_mode, kd_col, kd_n, c_disc, c_noise = icfg[13], icfg[14], icfg[15], icfg[16], icfg[17]
+    slv0, nu, c_t = fcfg[0], fcfg[1], fcfg[2]
+    v_alpha, v_eta, v_k, v_f0 = fcfg[3], fcfg[4], fcfg[5], fcfg[6]
     use_fixed = fixed_f.shape[0] > 0
-    n_w = alpha.shape[0]
+    n_w = theta.shape[0]
     n = seg.shape[0] - 1
     n_l = y.shape[1]
-    per_band = kdv.shape[1] > 1 or (lin_kd and m - (1 if lin_f0 else 0) > 1)
+    per_band = kd_n > 1 or (lin_kd and m - (1 if lin_f0 else 0) > 1)
     c_s = m - 1  # column of f0 when it is linear
     half_nu1 = 0.5 * (nu + 1.0)
     n_blocks = (n_w + BLOCK - 1) // BLOCK
@@ -275,18 +295,42 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, slv0, fref2, mask, alpha, p1
         a2 = np.empty(nb)
         ia2 = np.empty(nb)
         norm = np.empty(nb)
+        bp1 = np.zeros(nb)
+        bp2 = np.zeros(nb)
+        bd2 = np.zeros(nb)
+        bn2 = np.zeros(nb)
+        bkd = np.zeros((nb, kd_n))
         extra = False
         for w in range(nb):
-            a = alpha[w0 + w]
+            a = _role(theta, w0 + w, c_alpha, v_alpha)
             a2[w] = a * a
             ia2[w] = 1.0 / a2[w]
             norm[w] = K[5] / a2[w]
-            if disc2[w0 + w] != 0.0 or noise2[w0 + w] != 0.0:
+            if kind == 3:  # the kernels' convention (brdf.models.kernels._fresnel)
+                eta = _role(theta, w0 + w, c_eta, v_eta)
+                k = _role(theta, w0 + w, c_k, v_k)
+                bp1[w] = eta * eta - k * k
+                bp2[w] = 4.0 * eta * eta * k * k
+            elif kind == 2:
+                eta = _role(theta, w0 + w, c_eta, v_eta)
+                bp1[w] = eta
+                bp2[w] = 1.0 / (eta * eta)
+            elif kind == 1:
+                bp1[w] = _role(theta, w0 + w, c_f0, v_f0)
+            if c_disc >= 0:
+                x = theta[w0 + w, c_disc]
+                bd2[w] = x * x
+            if c_noise >= 0:
+                x = theta[w0 + w, c_noise]
+                bn2[w] = x * x
+            if bd2[w] != 0.0 or bn2[w] != 0.0:
                 extra = True
-        bp1 = p1[w0:w0 + nb]
-        bp2 = p2[w0:w0 + nb]
-        bd2 = disc2[w0:w0 + nb]
-        bn2 = noise2[w0:w0 + nb]
+            if not lin_kd:
+                for j in range(kd_n):
+                    if kd_mode == 1 or kd_mode == 2:
+                        bkd[w, j] = theta[w0 + w, kd_col + j]
+                    elif kd_mode == 3:
+                        bkd[w, j] = kd_fixed[j]
         s_a = np.zeros(nb)
         s_b = np.zeros(nb)
         g = np.empty(nb)
@@ -311,12 +355,12 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, slv0, fref2, mask, alpha, p1
                 if not mask[i, j]:
                     continue
                 yv = y[i, j]
-                kj = j if kdv.shape[1] > 1 else 0
+                kj = j if kd_n > 1 else 0
                 cd = j if per_band else 0
                 for w in range(nb):
                     o = s_b[w]
                     if has_d and not lin_kd:
-                        o += kdv[w0 + w, kj] * dd
+                        o += bkd[w, kj] * dd
                     e = yv - o
                     if extra:
                         v = sig2[i, j] + bd2[w] * fref2[i, j] + bn2[w]
