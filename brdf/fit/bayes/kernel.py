@@ -81,29 +81,21 @@ def geometry(wi, wo, K, out):
 
 @njit(inline="always", **_OPTS)
 def _ggx_g(gp, a2, ia2, norm, corr, K, g):
-    """D G / (4 cosθi cosθo) of one point for every walker (GGX); branch-free loops."""
+    """D G / (4 cosθi cosθo) of one point for every walker (GGX); a branch-free loop."""
     wix, wiy, zi2, wiz = gp[0], gp[1], gp[2], gp[3]
     wox, woy, zo2, woz = gp[4], gp[5], gp[6], gp[7]
     hx2, hy2, hz2, h2 = gp[8], gp[9], gp[10], gp[11]
     tiny, two = K[7], K[3]
-    if corr:
-        for w in range(a2.shape[0]):
-            ax2 = a2[w]
-            iax2 = ia2[w]
-            q = hx2 * iax2 + hy2 * iax2 + hz2
-            r = h2 / max(q, tiny)
-            ri = math.sqrt(zi2 + (ax2 * wix * wix + ax2 * wiy * wiy))
-            ro = math.sqrt(zo2 + (ax2 * wox * wox + ax2 * woy * woy))
-            g[w] = norm[w] * r * r / (two * (woz * ri + wiz * ro))
-    else:
-        for w in range(a2.shape[0]):
-            ax2 = a2[w]
-            iax2 = ia2[w]
-            q = hx2 * iax2 + hy2 * iax2 + hz2
-            r = h2 / max(q, tiny)
-            ri = math.sqrt(zi2 + (ax2 * wix * wix + ax2 * wiy * wiy))
-            ro = math.sqrt(zo2 + (ax2 * wox * wox + ax2 * woy * woy))
-            g[w] = norm[w] * r * r / ((wiz + ri) * (woz + ro))
+    for w in range(a2.shape[0]):
+        ax2 = a2[w]
+        iax2 = ia2[w]
+        q = hx2 * iax2 + hy2 * iax2 + hz2
+        r = h2 / max(q, tiny)
+        ri = math.sqrt(zi2 + (ax2 * wix * wix + ax2 * wiy * wiy))
+        ro = math.sqrt(zo2 + (ax2 * wox * wox + ax2 * woy * woy))
+        # a select, not a branch: both shadowing forms cost a few flops
+        den = two * (woz * ri + wiz * ro) if corr else (wiz + ri) * (woz + ro)
+        g[w] = norm[w] * r * r / den
 
 
 @njit(inline="always", **_OPTS)
