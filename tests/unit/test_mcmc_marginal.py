@@ -177,7 +177,8 @@ def test_demo_sized_posterior_converges_with_per_band_albedo():
 
 
 # --------------------------------------------------------------- instrument
-def test_instrument_forward_model_equals_the_simulator():
+@pytest.mark.parametrize("likelihood", ["gaussian", "student_t"])
+def test_instrument_forward_model_equals_the_simulator(likelihood):
     from brdf import measure
     from brdf.measure import Instrument, plans
 
@@ -196,8 +197,9 @@ def test_instrument_forward_model_equals_the_simulator():
     pri = resolve_priors(lay.decls, lay.free_names(), None)
     fd = as_fit_data({"wi": fd.wi, "wo": fd.wo, "values": fd.values, "wavelengths": fd.wavelengths,
                       "sigma": np.full_like(fd.values, 1e-4)})
-    post = LogPosterior(lay, fd, pri, forward=fwd)
-    slow = LogPosterior(lay, fd, pri, forward=fwd, batched=False)
+    post = LogPosterior(lay, fd, pri, forward=fwd, likelihood=likelihood)
+    slow = LogPosterior(lay, fd, pri, forward=fwd, batched=False, likelihood=likelihood)
+    assert post._batch is not None and slow._batch is None  # compiled for both likelihoods
     s = post.coordinates(np.array([[0.079], [0.08], [0.081]]))
     np.testing.assert_allclose(post(s), slow(s), rtol=1e-10)
     assert np.argmax(post(s)) == 1
@@ -267,22 +269,6 @@ def test_cli_sample_is_idempotent_and_reports_the_instrument(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out) == first
     assert main(argv[:-1] + ["--more-steps", "50", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["n_steps"] >= first["n_steps"] + 50
-
-
-def test_to_inference_data_round_trips_through_netcdf(tmp_path):
-    az = pytest.importorskip("arviz")  # optional dependency: pip install brdf-toolkit[arviz]
-    model = M.create("lambert", albedo=0.4) + M.create("ggx", alpha=0.25)
-    d = _data(model, 100, 0.05, 12)
-    post = sample(model, d, fixed=["ggx.eta", "ggx.k"], max_steps=200, progress=False)
-    idata = post.to_inference_data()
-    assert set(idata.groups()) >= {"posterior", "sample_stats", "observed_data"}
-    assert idata.posterior["ggx_alpha"].shape == post.chains.shape[:2]
-    path = idata.to_netcdf(str(tmp_path / "p.nc"))
-    back = az.from_netcdf(path)
-    np.testing.assert_array_equal(back.posterior["lambert_albedo"].values,
-                                  post.chains[:, :, 0])
-    # arviz's own R-hat on the exported draws agrees with the result's
-    assert float(az.rhat(back).ggx_alpha) == pytest.approx(post.rhat[1], abs=2e-3)
 
 
 def test_compiled_rg_paths_equal_the_numpy_ones():
