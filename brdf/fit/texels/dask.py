@@ -2,10 +2,11 @@
 
 - :func:`run_tasks` runs ``fn(spec, *args)`` for every ``(id, spec)`` and calls
   ``finished(id, result)`` in the calling process as each task completes;
-- local schedulers (``"processes"``, ``"threads"``, ``"synchronous"``): batches of
-  ``dask.delayed`` tasks through :func:`dask.compute` on one pool kept for the run,
-  with a dask ``posttask`` callback (it runs in the calling thread) that hands each
-  result over the moment its task finishes;
+- local schedulers (``"processes"``, ``"threads"``, ``"synchronous"``): the tasks on
+  one :mod:`concurrent.futures` pool kept for the run (its workers import the fitting
+  code once, as the pool starts), twice the workers in flight, each result handed
+  over in the calling process the moment its task finishes; ``"synchronous"`` runs
+  them in this process;
 - a ``distributed.Client``: futures with :func:`distributed.as_completed` and a
   bounded number in flight (twice the cluster's threads).
 """
@@ -15,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import os
 import time
-import uuid
 from typing import Any
 
 from ..._checks import describe
@@ -88,6 +88,13 @@ def run_tasks(client, name, workers, fn, items, args, finished, prefix) -> None:
             _run_distributed(client, fn, items, args, finished, prefix)
 
 
+def _warm_worker() -> None:
+    """Pool initializer: import the fitting code and load the compiled solver once per
+    worker process, while the pool starts, rather than inside its first task."""
+    from .. import compiled  # noqa: F401 - the numba kernels load from the cache here
+    from . import batched, fit  # noqa: F401
+
+
 @contextlib.contextmanager
 def _pool(name: str, workers: int | None):
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
@@ -101,7 +108,8 @@ def _pool(name: str, workers: int | None):
     else:
         import multiprocessing
 
-        pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"))
+        pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_warm_worker)
     try:
         yield pool
     finally:
@@ -109,33 +117,38 @@ def _pool(name: str, workers: int | None):
 
 
 def _run_local(fn, specs, args, finished, name: str, workers: int | None, prefix: str) -> None:
-    """Batches of blocks through dask's local scheduler; each written when it finishes."""
-    import dask
-    from dask.callbacks import Callback
+    """Blocks on one local pool kept for the run (in this process when synchronous),
+    at most two a worker in flight; each is handed to ``finished`` as it completes.
 
-    keys: dict[str, int] = {}
-    token = uuid.uuid4().hex[:12]  # dask callbacks are process-wide: keys unique to this run
+    The tasks go straight to the pool (:mod:`concurrent.futures`): dask's local
+    scheduler would add a graph walk over every block's arrays (~10 ms a block on the
+    ``texels`` benchmark) and a barrier per batch, and brings nothing for
+    independent tasks.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
 
-    def posttask(key, result, dsk, state, worker_id):  # runs in the calling thread
-        if key in keys:
-            finished(keys.pop(key), result)
-
-    n = workers or os.cpu_count() or 1
-    batch = max(32 * n, 64)  # blocks per dask.compute: few barriers, results written as they come
-    with _pool(name, workers) as pool, Callback(posttask=posttask):
+    with _pool(name, workers) as pool:
+        if pool is None:
+            for b, spec in specs:
+                finished(b, fn(spec, *args))
+            return
+        window = 2 * (workers or os.cpu_count() or 1)
         it = iter(specs)
-        while True:
-            tasks = []
-            for b, spec in it:
-                key = f"{prefix}-{token}-{b}"
-                keys[key] = b
-                tasks.append(dask.delayed(fn, pure=False)(spec, *args, dask_key_name=key))
-                if len(tasks) >= batch:
-                    break
-            if not tasks:
-                return
-            kw = {} if pool is None else {"pool": pool, "num_workers": n}
-            dask.compute(*tasks, scheduler=name, **kw)
+        inflight: dict[Any, int] = {}
+        try:
+            while True:
+                for b, spec in it:
+                    inflight[pool.submit(fn, spec, *args)] = b
+                    if len(inflight) >= window:
+                        break
+                if not inflight:
+                    return
+                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    finished(inflight.pop(fut), fut.result())  # a task's error is raised here
+        finally:
+            for fut in inflight:
+                fut.cancel()
 
 
 def _run_distributed(client, fn, specs, args, finished, prefix: str) -> None:

@@ -10,10 +10,9 @@ the blocks in flight and a rerun skips the done blocks.
 
 Schedulers (:mod:`brdf.fit.texels.dask`)
 ---------------------------------------
-- ``"processes"``, ``"threads"`` or ``"synchronous"``: dask's local schedulers on
-  a pool kept for the whole run (default: a process pool when there are 64 texels
-  or more to fit, else synchronous); blocks go in batches and a dask
-  ``posttask`` callback writes each block the moment it finishes;
+- ``"processes"``, ``"threads"`` or ``"synchronous"``: a local pool kept for the
+  whole run (default: a process pool when there are 64 texels or more to fit, else
+  synchronous, in this process); each block is written the moment it finishes;
 - an address (``"tcp://host:8786"``) or a ``distributed.Client``: the tasks run on
   that cluster; :func:`distributed.as_completed` hands results back as they
   finish, with a bounded number of blocks in flight.
@@ -129,11 +128,15 @@ def fit_block(spec: BlockSpec, model: dict, labels: list[str], options: dict) ->
     return out
 
 
-#: the largest default block (texels per task)
+#: the largest default block (texels per task) of a texel-by-texel fit (~0.05 s a texel)
 MAX_BLOCK = 64
+#: the largest default block of the compiled block path (~1 ms a texel: ~1 s a task, so
+#: the per-task cost of a pool or cluster, ~5-50 ms, stays under 10 %)
+MAX_BLOCK_COMPILED = 1024
 
 
-def _auto_block(output: Path, resume: bool, overwrite: bool, src, client, workers) -> int:
+def _auto_block(output: Path, resume: bool, overwrite: bool, src, client, workers,
+                largest: int = MAX_BLOCK) -> int:
     """The default block size (see :func:`fit_texels`)."""
     if output.exists() and resume and not overwrite:
         try:
@@ -145,7 +148,7 @@ def _auto_block(output: Path, resume: bool, overwrite: bool, src, client, worker
     else:
         n_workers = workers or os.cpu_count() or 1
     n = max(1, int(np.sum(src.has_data)))
-    return int(max(1, min(MAX_BLOCK, -(-n // (4 * n_workers)))))
+    return int(max(1, min(largest, -(-n // (4 * n_workers)))))
 
 
 def _check_block(block: Any) -> int:
@@ -234,8 +237,9 @@ def fit_texels(
     block : int, optional
         Texels per dask task (and per done mark).  Default: the block size of the
         output being resumed, else enough blocks for every worker to have four
-        (``ceil(texels / (4 * workers))``, at most :data:`MAX_BLOCK`), so that a
-        9-texel job on 2 workers runs on both.
+        (``ceil(texels / (4 * workers))``, at most :data:`MAX_BLOCK_COMPILED` when
+        the compiled block path covers the model and options, else :data:`MAX_BLOCK`),
+        so that a 9-texel job on 2 workers runs on both.
     scheduler : {"processes", "threads", "synchronous"}, str address or Client, optional
         Default: dask's local process pool (``"processes"``) when there are 64 texels
         or more to fit and more than one CPU, else ``"synchronous"`` (a pool costs
@@ -320,94 +324,155 @@ def fit_texels(
         mc = plan_mcmc(mcmc, src, mdl, mcmc_options or {}, fit_options)
     client = None if scheduler is None or scheduler in SCHEDULERS else connect(scheduler,
                                                                                timeout)
+    job = _Job(Path(output), src, model_dict, labels, names, loss, options, block or 0, mc)
+    run = _RunOptions(scheduler, workers, resume, overwrite, progress, fsync, on_block)
     try:
         if block is None:
-            block = _auto_block(Path(output), resume, overwrite, src, client, workers)
-        return _fit_all(output, src, model_dict, labels, names, loss, options, block, resume,
-                        overwrite, mc, client, scheduler, workers, progress, fsync, on_block,
-                        t_start)
+            from .batched import covers
+
+            largest = MAX_BLOCK_COMPILED if covers(mdl, options) else MAX_BLOCK
+            job.block = _auto_block(job.output, resume, overwrite, src, client, workers,
+                                    largest)
+        return _fit_all(job, run, client, t_start)
     finally:
         if client is not None and client is not scheduler:  # a client we opened
             client.close()
 
 
-def _fit_all(output, src, model_dict, labels, names, loss, options, block, resume, overwrite,
-             mc, client, scheduler, workers, progress, fsync, on_block, t_start) -> TexelRun:
+@dataclass
+class _Job:
+    """What a :func:`fit_texels` call fits: the texels, the model and the maps file."""
+
+    output: Path
+    src: Any  # TexelSource
+    model_dict: dict
+    labels: list[str]
+    names: list[str]
+    loss: str | None
+    options: dict  # passed to brdf.fit.fit
+    block: int
+    mc: dict | None  # the MCMC plan (brdf.fit.texels.mcmc.plan_mcmc) or None
+
+
+@dataclass
+class _RunOptions:
+    """How a :func:`fit_texels` call runs (the arguments of the same names)."""
+
+    scheduler: Any
+    workers: int | None
+    resume: bool
+    overwrite: bool
+    progress: bool
+    fsync: bool
+    on_block: Callable[[int, int], None] | None
+
+
+@dataclass
+class _Counts:
+    fitted: int = 0
+    converged: int = 0
+    failed: int = 0
+    run: int = 0
+    mcmc: int = 0
+
+
+def _fit_all(job: _Job, run: _RunOptions, client, t_start: float) -> TexelRun:
     """The body of :func:`fit_texels` once the inputs are checked and the cluster reached."""
-    output = Path(output)
-    jopts = _jsonable_options(options)
-    _open_or_create(output, src, model_dict, labels, names, loss, jopts, block, resume,
-                    overwrite, mc)
-    counts = {"fitted": 0, "converged": 0, "failed": 0, "run": 0, "mcmc": 0}
-    with _maps.MapsWriter(output, fsync=fsync) as writer:
-        done = writer.done()
-        has = writer.has_data()
-        todo = []
-        for b in np.flatnonzero(~done):
-            lo, hi = writer.block_range(int(b))
-            if has[lo:hi].any():
-                todo.append(int(b))
-            else:
-                writer.mark_done(int(b))
-        n_todo = int(sum(has[slice(*writer.block_range(b))].sum() for b in todo))
-        if client is not None:
-            name = "distributed"
-        elif scheduler is None:  # a process pool costs seconds to start: worth it past ~64 fits
-            name = "processes" if n_todo >= 64 and (workers or os.cpu_count() or 1) > 1 \
-                else "synchronous"
+    _open_or_create(job.output, job.src, job.model_dict, job.labels, job.names, job.loss,
+                    _jsonable_options(job.options), job.block, run.resume, run.overwrite,
+                    job.mc)
+    counts = _Counts()
+    with _maps.MapsWriter(job.output, fsync=run.fsync) as writer:
+        todo, n_todo = _todo_blocks(writer)
+        name = _scheduler_name(client, run, n_todo)
+        _fit_blocks(job, run, client, name, writer, todo, n_todo, counts)
+        if job.mc is not None:
+            _sample_texels(job, run, client, name, writer, counts)
+    return TexelRun(job.output, job.src.n_texels, writer.n_blocks, counts.run,
+                    writer.n_blocks - len(todo), counts.fitted, counts.converged,
+                    counts.failed, time.perf_counter() - t_start, name,
+                    run.workers if client is None else None, counts.mcmc)
+
+
+def _todo_blocks(writer) -> tuple[list[int], int]:
+    """The blocks still to fit and their texels with data; blocks without data are
+    marked done on the way."""
+    has = writer.has_data()
+    todo = []
+    for b in np.flatnonzero(~writer.done()):
+        lo, hi = writer.block_range(int(b))
+        if has[lo:hi].any():
+            todo.append(int(b))
         else:
-            name = scheduler
-        n_done = int(writer.done().sum())
+            writer.mark_done(int(b))
+    return todo, int(sum(has[slice(*writer.block_range(b))].sum() for b in todo))
 
-        def specs() -> Iterable[tuple[int, BlockSpec]]:
-            for b in todo:
-                spec = src.spec(*writer.block_range(b))
-                spec.meta = dict(spec.meta or {}, ny=src.y.size)
-                yield b, spec
 
-        def finished(b: int, result: dict) -> None:
-            nonlocal n_done
-            writer.write_block(b, result)
-            n_done += 1
-            st = result["status"]
-            ok = (st >= -1)
-            counts["fitted"] += int(ok.sum())
-            counts["converged"] += int(result["converged"][ok].astype(bool).sum())
-            counts["failed"] += int(np.sum(st == _maps.FAILED))
-            counts["run"] += 1
-            bar.update(int(ok.sum() + np.sum(st == _maps.FAILED)))
-            if on_block is not None:
-                on_block(b, n_done)
+def _scheduler_name(client, run: _RunOptions, n_todo: int) -> str:
+    if client is not None:
+        return "distributed"
+    if run.scheduler is None:  # a process pool costs seconds to start: worth it past ~64 fits
+        many = n_todo >= 64 and (run.workers or os.cpu_count() or 1) > 1
+        return "processes" if many else "synchronous"
+    return run.scheduler
 
-        with _bar(progress, n_todo, "fit texels") as bar:
-            run_tasks(client, name, workers, fit_block, specs(), (model_dict, labels, options),
-                 finished, "fit-block")
-        if mc is not None:
-            from .mcmc import sample_texel
 
-            m_done = writer.mcmc_done()
-            m_todo = [i for i in range(m_done.size) if not m_done[i]]
+def _fit_blocks(job: _Job, run: _RunOptions, client, name: str, writer, todo: list[int],
+                n_todo: int, counts: _Counts) -> None:
+    """Fit the blocks ``todo``, writing each (and calling ``on_block``) as it finishes."""
+    ny = job.src.y.size
+    n_done = int(writer.done().sum())
 
-            def m_specs():
-                for i in m_todo:
-                    ix, iy = (int(v) for v in mc["texels"][i])
-                    t = ix * src.y.size + iy
-                    spec = src.spec(t, t + 1)
-                    spec.meta = dict(spec.meta or {}, ny=src.y.size)
-                    yield i, spec
+    def specs() -> Iterable[tuple[int, BlockSpec]]:
+        for b in todo:
+            spec = job.src.spec(*writer.block_range(b))
+            spec.meta = dict(spec.meta or {}, ny=ny)
+            yield b, spec
 
-            def m_finished(i: int, result: dict) -> None:
-                writer.write_mcmc(i, result)
-                counts["mcmc"] += 1
-                mbar.update(1)
+    def finished(b: int, result: dict) -> None:
+        nonlocal n_done
+        writer.write_block(b, result)
+        n_done += 1
+        st = result["status"]
+        ok = (st >= -1)
+        counts.fitted += int(ok.sum())
+        counts.converged += int(result["converged"][ok].astype(bool).sum())
+        counts.failed += int(np.sum(st == _maps.FAILED))
+        counts.run += 1
+        bar.update(int(ok.sum() + np.sum(st == _maps.FAILED)))
+        if run.on_block is not None:
+            run.on_block(b, n_done)
 
-            with _bar(progress, len(m_todo), "mcmc texels") as mbar:
-                run_tasks(client, name, workers, sample_texel, m_specs(),
-                     (model_dict, mc["labels"], mc["options"]), m_finished, "mcmc-texel")
-    return TexelRun(output, src.n_texels, writer.n_blocks, counts["run"],
-                    writer.n_blocks - len(todo), counts["fitted"], counts["converged"],
-                    counts["failed"], time.perf_counter() - t_start, name,
-                    workers if client is None else None, counts["mcmc"])
+    with _bar(run.progress, n_todo, "fit texels") as bar:
+        run_tasks(client, name, run.workers, fit_block, specs(),
+                  (job.model_dict, job.labels, job.options), finished, "fit-block")
+
+
+def _sample_texels(job: _Job, run: _RunOptions, client, name: str, writer,
+                   counts: _Counts) -> None:
+    """The MCMC of the planned texels not yet sampled (:mod:`brdf.fit.texels.mcmc`)."""
+    from .mcmc import sample_texel
+
+    mc, ny = job.mc, job.src.y.size
+    m_done = writer.mcmc_done()
+    m_todo = [i for i in range(m_done.size) if not m_done[i]]
+
+    def m_specs():
+        for i in m_todo:
+            ix, iy = (int(v) for v in mc["texels"][i])
+            t = ix * ny + iy
+            spec = job.src.spec(t, t + 1)
+            spec.meta = dict(spec.meta or {}, ny=ny)
+            yield i, spec
+
+    def m_finished(i: int, result: dict) -> None:
+        writer.write_mcmc(i, result)
+        counts.mcmc += 1
+        mbar.update(1)
+
+    with _bar(run.progress, len(m_todo), "mcmc texels") as mbar:
+        run_tasks(client, name, run.workers, sample_texel, m_specs(),
+                  (job.model_dict, mc["labels"], mc["options"]), m_finished, "mcmc-texel")
 
 
 def _bar(progress: bool, total: int, desc: str):
