@@ -14,9 +14,11 @@ texel with 1 % Gaussian noise (sigma known: the ``wls`` loss), is fitted by
 - **agreement**: the block path's maps against one :func:`brdf.fit.fit` per texel
   (the compiled single-problem solver, same algorithm) and against the scipy path
   (a different local method: agreement to its convergence tolerance);
+- **stages**: one block of 1024 texels timed stage by stage (:func:`breakdown`);
 - **scaling**: texels/s of the synchronous scheduler, the local process pool (1 and 2
-  workers) and a ``distributed.LocalCluster`` (2 workers, 1 thread each), wall time
-  including the pool or cluster start.
+  workers) and a ``distributed.LocalCluster`` (2 workers, 1 thread each) on 4096
+  texels (``--quick``) or 16 384, wall time including the pool or cluster start, and
+  the per-task overhead.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import numpy as np
 
 from ._schema import make_entry
 
-__all__ = ["measure", "synthetic_texels", "N_SAMPLES", "MODEL"]
+__all__ = ["measure", "synthetic_texels", "model_values", "N_SAMPLES", "MODEL"]
 
 N_SAMPLES = 114
 WAVELENGTHS = np.array([450.0, 550.0, 650.0])
@@ -39,8 +41,14 @@ FIT_MODEL = {"type": "sum", "components": [{"type": "lambert"},
 
 
 def synthetic_texels(nx: int, ny: int, seed: int = 0) -> tuple[dict, np.ndarray]:
-    """(data dict with positions, truth (T, 7): albedo[3], alpha, f0[3]) of the module doc."""
-    from .. import models
+    """(data dict with positions, truth (T, 7): albedo[3], alpha, f0[3]) of the module doc.
+
+    The values are :func:`brdf.models.create` Lambert + GGX (Schlick) evaluated
+    through the kernels: per texel, the GGX geometry term g = D G / (4 cos cos) and
+    cos θd at its alpha (:func:`brdf.models.kernels.mf_geometry_grad`), then
+    f = albedo / π + g (f0 + (1 - f0) (1 - cos θd)^5) over the channels
+    (:func:`model_values` checks this against the models).
+    """
     from ..fit.synthetic import lobe_plan
 
     rng = np.random.default_rng(seed)
@@ -49,11 +57,7 @@ def synthetic_texels(nx: int, ny: int, seed: int = 0) -> tuple[dict, np.ndarray]
     truth = np.column_stack([rng.uniform(0.05, 0.8, (n, 3)),
                              np.exp(rng.uniform(np.log(0.05), np.log(0.5), n)),
                              rng.uniform(0.02, 0.08, (n, 3))])
-    values = np.empty((n, N_SAMPLES, 3))
-    for t in range(n):  # the ground truth, texel by texel (setup, not timed)
-        m = models.create("lambert", albedo=truth[t, :3]) + models.create(
-            "ggx", fresnel="schlick", alpha=truth[t, 3], f0=truth[t, 4:])
-        values[t] = m.eval(wi, wo, wavelength=WAVELENGTHS)
+    values = model_values(wi, wo, truth)
     sigma = 0.01 * values + 1e-4
     noisy = values + sigma * rng.normal(size=values.shape)
     xs, ys = np.meshgrid(np.linspace(0.0, 1.0, nx), np.linspace(0.0, 1.0, ny), indexing="ij")
@@ -62,6 +66,24 @@ def synthetic_texels(nx: int, ny: int, seed: int = 0) -> tuple[dict, np.ndarray]
             "values": noisy.reshape(-1, 3), "sigma": sigma.reshape(-1, 3),
             "wavelengths": WAVELENGTHS, "positions": pos}
     return data, truth
+
+
+def model_values(wi: np.ndarray, wo: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """(T, N, 3) Lambert + GGX (Schlick, correlated Smith) values of the truth rows
+    (albedo[3], alpha, f0[3]) at the direction pairs (N, 3) above the horizon."""
+    from ..models import kernels
+
+    K = kernels.constants(np.float64)
+    n = wi.shape[0]
+    g, c, d1, d2 = (np.empty(n) for _ in range(4))
+    geo = np.empty((truth.shape[0], n))
+    cos_d = np.empty((truth.shape[0], n))
+    for t, alpha in enumerate(truth[:, 3]):  # one compiled call a texel (setup, not timed)
+        kernels.mf_geometry_grad(wi, wo, alpha, alpha, 0, 1, K, g, c, d1, d2)
+        geo[t], cos_d[t] = g, c
+    m5 = (1.0 - cos_d)[..., None] ** 5
+    f0 = truth[:, None, 4:]
+    return truth[:, None, :3] / np.pi + geo[..., None] * (f0 + (1.0 - f0) * m5)
 
 
 def _subset(data: dict, n_texels: int) -> dict:
@@ -89,30 +111,105 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-12)))
 
 
+def breakdown(data: dict, n_texels: int) -> dict:
+    """Seconds of each stage of one block of ``n_texels`` through the block path, in
+    this process: reading the samples (``BlockSpec.load_rows``), checking them
+    (:func:`brdf.fit.data.as_fit_data` over the block's rows), packing the padded
+    arrays and weights, the solver's initial guess alone (grid, polish and race: the
+    final iterations cut to 0), the whole solver,
+    the maps' post-processing (change of variables, standard errors) and writing the
+    block to a maps file (flush + fsync)."""
+    from ..fit import compiled
+    from ..fit.layout import Layout
+    from ..fit.least_squares import resolve_model
+    from ..fit.texels import batched, maps
+    from ..fit.texels.sources import open_texels
+
+    sub = _subset(data, n_texels)
+    src = open_texels(sub)
+    spec = src.spec(0, n_texels)
+    out: dict = {}
+
+    def clock(name, fn, *a, **k):
+        t0 = time.perf_counter()
+        r = fn(*a, **k)
+        out[name] = time.perf_counter() - t0
+        return r
+
+    clock("read", spec.load_rows)
+    offsets, fd, counts = clock("group", batched._load, spec, "raise")
+    out["group"] = max(out["group"] - out["read"], 0.0)  # _load reads, then checks
+    (wi, wo, y, w), n_used = clock("pack", batched._pack, "wls", fd, counts)
+    layout = Layout(resolve_model(FIT_MODEL), fd.wavelengths)
+    pl = compiled.plan(layout, "wls")
+    clock("initial_guess", compiled.solve_many, pl, wi, wo, y, w, counts, max_it=0)
+    r = clock("solver", compiled.solve_many, pl, wi, wo, y, w, counts,
+              max_it=100 * (layout.n_free + 1))
+    res = clock("post", batched._maps_of, n_texels, offsets, layout, "wls", {}, *r, n_used,
+                0.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "b.h5"
+        labels = list(layout.labels)
+        maps.create(path, x=src.x, y=src.y, labels=labels, names=labels, model=FIT_MODEL,
+                    loss="wls", options={}, source={}, block=n_texels, has_data=src.has_data,
+                    units="1")
+        with maps.MapsWriter(path) as wr:
+            clock("write", wr.write_block, 0, res)
+    out["iterations"] = float(np.mean(r[2]))
+    return out
+
+
+def _pool_start(workers: int) -> float:
+    """Seconds from creating the process pool to every worker having run its
+    initializer (imports of brdf and the compiled solver)."""
+    from ..fit.texels.dask import _pool
+
+    t0 = time.perf_counter()
+    with _pool("processes", workers) as pool:
+        list(pool.map(abs, range(4 * workers)))
+        return time.perf_counter() - t0
+
+
 def _scaling(data: dict, folder: Path, n_texels: int) -> list[dict]:
+    """texels/s of fit_texels against schedulers and workers; the per-task overhead =
+    (workers x (wall - start) - seconds inside the compiled block fits) / tasks: what a
+    task costs beyond its fit (spec, pickling, reading, grouping in the task, result
+    transfer, writing the maps, idle workers at the end)."""
     rows = []
     configs = [("synchronous", 1, {"scheduler": "synchronous"}),
                ("processes", 1, {"scheduler": "processes", "workers": 1}),
                ("processes", 2, {"scheduler": "processes", "workers": 2})]
+
+    def row(sched, workers, res, wall, start, maps_):
+        busy = float(np.nansum(np.asarray(maps_.fit_seconds, float)))
+        return {"scheduler": sched, "workers": workers, "texels": n_texels,
+                "blocks": res.n_blocks, "block": -(-n_texels // res.n_blocks),
+                "wall_seconds": wall, "start_seconds": start,
+                "texels_per_second": n_texels / wall,
+                "texels_per_second_after_start": n_texels / (wall - start),
+                "task_overhead_seconds": (workers * (wall - start) - busy) / res.n_blocks,
+                "task_fit_seconds": busy / res.n_blocks}
+
     for sched, workers, kw in configs:
-        res, wall, _ = _run(data, folder, f"scale-{sched}-{workers}", **kw)
-        rows.append({"scheduler": sched, "workers": workers, "texels": n_texels,
-                     "blocks": res.n_blocks, "wall_seconds": wall,
-                     "texels_per_second": n_texels / wall})
+        start = _pool_start(workers) if sched == "processes" else 0.0
+        res, wall, maps_ = _run(data, folder, f"scale-{sched}-{workers}", **kw)
+        rows.append(row(sched, workers, res, wall, min(start, wall), maps_))
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         rows.append({"scheduler": "distributed", "workers": 2, "skipped": "no distributed"})
         return rows
+    from ..fit.texels.dask import _warm_worker
+
     t0 = time.perf_counter()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
+        client.run(_warm_worker)
         start = time.perf_counter() - t0
-        res, wall, _ = _run(data, folder, "scale-distributed-2", scheduler=client)
-    rows.append({"scheduler": "distributed LocalCluster", "workers": 2, "texels": n_texels,
-                 "blocks": res.n_blocks, "wall_seconds": wall + start,
-                 "cluster_start_seconds": start, "texels_per_second": n_texels / (wall + start),
-                 "texels_per_second_after_start": n_texels / wall})
+        res, wall, maps_ = _run(data, folder, "scale-distributed-2", scheduler=client)
+    r = row("distributed LocalCluster", 2, res, wall + start, start, maps_)
+    r["start_note"] = "cluster start and the workers' imports, before fit_texels"
+    rows.append(r)
     return rows
 
 
@@ -124,15 +221,17 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     nx = 32 if quick else 64
     n = nx * nx
     n_peer = 8 if quick else 24
+    n_side = 64 if quick else 128
     data, _ = synthetic_texels(nx, nx)
+    big, _ = synthetic_texels(n_side, n_side, seed=1)
     notes = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        small = _subset(data, 8)
-        _run(small, folder, "warm", scheduler="synchronous")  # compile / load the kernels
+        _run(_subset(data, 8), folder, "warm", scheduler="synchronous")  # load the kernels
         res, wall, maps = _run(data, folder, "block", scheduler="synchronous")
         rate = n / wall
         fitted = _params(maps)
+        stages = breakdown(data, min(n, 1024))
         # peer: texel by texel with scipy's least_squares and finite differences
         one = _subset(data, n_peer)
         with numba_threads(1):
@@ -144,15 +243,21 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
                     for t in range(n_peer)]
         diff_same = _rel(fitted[:n_peer], np.array(same))
         diff_scipy = _rel(fitted[:n_peer], np.array(ref))
-        scaling = _scaling(_subset(data, min(n, 1024)), folder, min(n, 1024))
+        scaling = _scaling(big, folder, n_side * n_side)
     ratio = (wall / n) / peer_s
     head = (f"{rate:.0f} texels/s on one core (Lambert + GGX, {N_SAMPLES} samples x 3 "
             f"channels, {fitted.shape[1]} parameters a texel) against {1 / peer_s:.1f} texels/s "
             f"texel by texel with scipy finite differences; maps equal to per-texel brdf.fit.fit "
             f"to {diff_same:.1e} relative, to the scipy path to {diff_scipy:.1e}")
     notes.append("texels/s = texels / wall time of fit_texels (reading, fitting, writing the "
-                 "maps file); the scaling rows include the pool or cluster start")
+                 "maps file); the scaling rows include the pool or cluster start "
+                 "(start_seconds, measured apart: a pool started and stopped on its own)")
     notes.append(f"converged {res.texels_converged} of {res.texels_fitted}")
+    sb = stages
+    notes.append("one block of {} texels: read {:.3f} s, group {:.3f} s, pack {:.3f} s, "
+                 "solver {:.3f} s (initial guess alone {:.3f} s), post {:.3f} s, write {:.3f} "
+                 "s".format(min(n, 1024), sb["read"], sb["group"], sb["pack"], sb["solver"],
+                            sb["initial_guess"], sb["post"], sb["write"]))
     return make_entry(
         "texels", "per-texel fitting, texels/s on one core and against workers",
         ratio=ratio, ratio_definition="seconds per texel, compiled block path / texel by "
@@ -164,7 +269,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
                  "texels_per_second": rate, "wall_seconds": wall,
                  "peer_texels_per_second": 1 / peer_s, "peer_texels": n_peer,
                  "max_rel_diff_vs_fit": diff_same, "max_rel_diff_vs_scipy": diff_scipy,
-                 "blocks": res.n_blocks, "scaling": scaling},
+                 "blocks": res.n_blocks, "stage_seconds": stages, "scaling": scaling},
         notes=notes)
 
 

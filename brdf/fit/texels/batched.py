@@ -98,6 +98,23 @@ def _block_data(items: list, nan_policy: str):
     return np.array([k for k, _ in items], np.int64), fd, counts
 
 
+def _load(spec, nan_policy: str):
+    """The block's samples as ``(offsets, FitData of all rows, row counts)`` (one read
+    and one check for a measurement source), or ``None`` (see :func:`_block_data`)."""
+    rows = spec.load_rows()
+    if rows is None:
+        items = spec.load()
+        return _block_data(items, nan_policy) if items else None
+    offsets, joined, counts = rows
+    try:
+        fd = as_fit_data(joined, nan_policy=nan_policy)
+    except Exception:  # noqa: BLE001 - the per-texel path reports the texel's error
+        return None
+    if fd.n_samples != counts.sum() or counts.min() < 1:
+        return None
+    return offsets, fd, counts
+
+
 def _pack(loss: str, fd, counts: np.ndarray) -> tuple | None:
     """Padded (T, N_max, ...) arrays wi, wo, y, w of the block's rows (the residual
     weights of :func:`brdf.fit.compiled.weights`, per texel for the ``relative`` loss,
@@ -138,11 +155,8 @@ def fit_block_compiled(spec, model, labels: list[str], options: dict) -> dict | 
     mdl = resolve_model(model)
     if not covers(mdl, options):
         return None  # not worth reading the block twice
-    items = spec.load()
-    if not items:
-        return None
     t0 = time.perf_counter()
-    block = _block_data(items, options.get("nan_policy", "raise"))
+    block = _load(spec, options.get("nan_policy", "raise"))
     if block is None:
         return None
     offsets, fd, counts = block

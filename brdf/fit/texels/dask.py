@@ -89,10 +89,20 @@ def run_tasks(client, name, workers, fn, items, args, finished, prefix) -> None:
 
 
 def _warm_worker() -> None:
-    """Pool initializer: import the fitting code and load the compiled solver once per
-    worker process, while the pool starts, rather than inside its first task."""
-    from .. import compiled  # noqa: F401 - the numba kernels load from the cache here
+    """Pool initializer: import the fitting code and load the compiled block solver
+    from numba's cache (one tiny Lambert fit) once per worker process, while the pool
+    starts, rather than inside its first task."""
+    import numpy as np
+
+    from .. import compiled
+    from ..layout import Layout
+    from ..least_squares import resolve_model
     from . import batched, fit  # noqa: F401
+
+    pl = compiled.plan(Layout(resolve_model("lambert"), None), "l2")
+    wi = np.tile([[0.0, 0.0, 1.0]], (1, 2, 1))
+    one = np.ones((1, 2, 1))
+    compiled.solve_many(pl, wi, wi, 0.1 * one, one, np.array([2]), max_it=1)
 
 
 @contextlib.contextmanager

@@ -74,6 +74,42 @@ class BlockSpec:
                 out.append((k, self._pick({n: f[n][a:b] for n in _FIELDS}, r, a)))
             return out
 
+    def load_rows(self) -> tuple[np.ndarray, dict, np.ndarray] | None:
+        """The block's samples in one piece: ``(offsets, data, counts)``, the texels'
+        offsets in the block, one data dict of all their rows (texel after texel) and
+        each texel's row count; ``None`` for a table source or a block without data."""
+        if self.kind.startswith("table") or not self.rows:
+            return None
+        offsets = np.fromiter(self.rows, np.int64, len(self.rows))
+        spans = [r if isinstance(r, tuple) else None for r in self.rows.values()]
+        if all(sp is not None for sp in spans):
+            a = np.array(spans, np.int64).reshape(-1, 2)
+            counts = a[:, 1] - a[:, 0]
+            if np.all(a[1:, 0] == a[:-1, 1]):  # one run of rows, texel after texel
+                index = slice(int(a[0, 0]), int(a[-1, 1]))
+            else:
+                index = np.repeat(a[:, 0] - np.cumsum(np.r_[0, counts[:-1]]), counts) + \
+                    np.arange(counts.sum())
+        else:
+            parts = [r if s is None else np.arange(*s) for r, s in zip(self.rows.values(),
+                                                                     spans, strict=True)]
+            counts = np.array([p.size for p in parts], np.int64)
+            index = np.concatenate(parts)
+        if self.kind == "rows-memory":
+            arrays, base = self.arrays, 0
+        else:
+            import h5py
+
+            lo = index.start if isinstance(index, slice) else int(index.min())
+            hi = index.stop if isinstance(index, slice) else int(index.max()) + 1
+            with h5py.File(self.path, "r") as f:
+                arrays, base = {k: f[k][lo:hi] for k in _FIELDS}, lo
+        sel = slice(index.start - base, index.stop - base) if isinstance(index, slice) \
+            else index - base
+        d = {k: arrays[k][sel] for k in _FIELDS}
+        d.update(wavelengths=self.meta["wavelengths"], quantity=self.meta["quantity"])
+        return offsets, d, counts
+
     def _pick(self, arrays: dict, rows, base: int) -> dict:
         sel = slice(rows[0] - base, rows[1] - base) if isinstance(rows, tuple) else rows - base
         d = {k: arrays[k][sel] for k in _FIELDS}
