@@ -34,7 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
              "synchronous (default: a local process pool from 64 texels on)")
     add("--block", type=int, default=None, metavar="N",
         help="texels per dask task and per done mark (default: four blocks a worker, "
-             "at most 64; a resumed run keeps its own)")
+             "at most 1024 for the models of the compiled block path, else 64; a resumed "
+             "run keeps its own)")
     add("--workers", type=int, default=None, metavar="N",
         help="local pool size (default: the CPU count)")
     add("--mcmc", default=None, metavar="N|IX,IY;...",
