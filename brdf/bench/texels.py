@@ -95,10 +95,12 @@ def _run(data: dict, folder: Path, name: str, **kw):
     from ..fit.texels import fit_texels, load_maps
 
     out = folder / f"{name}.h5"
+    c0 = time.process_time()
     t0 = time.perf_counter()
     res = fit_texels(FIT_MODEL, data, out, progress=False, overwrite=True, **kw)
     wall = time.perf_counter() - t0
-    return res, wall, load_maps(out)
+    cpu = time.process_time() - c0  # this process only (not a pool's workers)
+    return res, wall, load_maps(out), cpu
 
 
 def _params(maps) -> np.ndarray:
@@ -192,7 +194,7 @@ def _scaling(data: dict, folder: Path, n_texels: int) -> list[dict]:
 
     for sched, workers, kw in configs:
         start = _pool_start(workers) if sched == "processes" else 0.0
-        res, wall, maps_ = _run(data, folder, f"scale-{sched}-{workers}", **kw)
+        res, wall, maps_, _ = _run(data, folder, f"scale-{sched}-{workers}", **kw)
         rows.append(row(sched, workers, res, wall, min(start, wall), maps_))
     try:
         from distributed import Client, LocalCluster
@@ -206,7 +208,7 @@ def _scaling(data: dict, folder: Path, n_texels: int) -> list[dict]:
                       dashboard_address=None) as cluster, Client(cluster) as client:
         client.run(_warm_worker)
         start = time.perf_counter() - t0
-        res, wall, maps_ = _run(data, folder, "scale-distributed-2", scheduler=client)
+        res, wall, maps_, _ = _run(data, folder, "scale-distributed-2", scheduler=client)
     r = row("distributed LocalCluster", 2, res, wall + start, start, maps_)
     r["start_note"] = "cluster start and the workers' imports, before fit_texels"
     rows.append(r)
@@ -228,8 +230,9 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         _run(_subset(data, 8), folder, "warm", scheduler="synchronous")  # load the kernels
-        res, wall, maps = _run(data, folder, "block", scheduler="synchronous")
+        res, wall, maps, cpu = _run(data, folder, "block", scheduler="synchronous")
         rate = n / wall
+        cpu_rate = n / cpu
         fitted = _params(maps)
         stages = breakdown(data, min(n, 1024))
         # peer: texel by texel with scipy's least_squares and finite differences
@@ -245,13 +248,17 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
         diff_scipy = _rel(fitted[:n_peer], np.array(ref))
         scaling = _scaling(big, folder, n_side * n_side)
     ratio = (wall / n) / peer_s
-    head = (f"{rate:.0f} texels/s on one core (Lambert + GGX, {N_SAMPLES} samples x 3 "
+    head = (f"{rate:.0f} texels/s on one core ({cpu_rate:.0f} a CPU-second; Lambert + GGX, "
+            f"{N_SAMPLES} samples x 3 "
             f"channels, {fitted.shape[1]} parameters a texel) against {1 / peer_s:.1f} texels/s "
             f"texel by texel with scipy finite differences; maps equal to per-texel brdf.fit.fit "
             f"to {diff_same:.1e} relative, to the scipy path to {diff_scipy:.1e}")
     notes.append("texels/s = texels / wall time of fit_texels (reading, fitting, writing the "
-                 "maps file); the scaling rows include the pool or cluster start "
-                 "(start_seconds, measured apart: a pool started and stopped on its own)")
+                 "maps file); a CPU-second = the process's CPU time of that call (one "
+                 "thread: what one free core would give, less the cache and memory "
+                 "contention of a shared machine); the scaling rows include the pool or "
+                 "cluster start (start_seconds, measured apart: a pool started and stopped "
+                 "on its own)")
     notes.append(f"converged {res.texels_converged} of {res.texels_fitted}")
     sb = stages
     notes.append("one block of {} texels: read {:.3f} s, group {:.3f} s, pack {:.3f} s, "
@@ -267,6 +274,7 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
         headline=head,
         figures={"texels": n, "samples_per_texel": N_SAMPLES, "channels": 3,
                  "texels_per_second": rate, "wall_seconds": wall,
+                 "texels_per_cpu_second": cpu_rate, "cpu_seconds": cpu,
                  "peer_texels_per_second": 1 / peer_s, "peer_texels": n_peer,
                  "max_rel_diff_vs_fit": diff_same, "max_rel_diff_vs_scipy": diff_scipy,
                  "blocks": res.n_blocks, "stage_seconds": stages, "scaling": scaling},
