@@ -161,22 +161,11 @@ def breakdown(data: dict, n_texels: int) -> dict:
     return out
 
 
-def _pool_start(workers: int) -> float:
-    """Seconds from creating the process pool to every worker having run its
-    initializer (imports of brdf and the compiled solver)."""
-    from ..fit.texels.dask import _pool
-
-    t0 = time.perf_counter()
-    with _pool("processes", workers) as pool:
-        list(pool.map(abs, range(4 * workers)))
-        return time.perf_counter() - t0
-
-
 def _scaling(data: dict, folder: Path, n_texels: int) -> list[dict]:
     """texels/s of fit_texels against schedulers and workers; the per-task overhead =
     (workers x (wall - start) - seconds inside the compiled block fits) / tasks: what a
-    task costs beyond its fit (spec, pickling, reading, grouping in the task, result
-    transfer, writing the maps, idle workers at the end)."""
+    task costs beyond its fit (the run's setup spread over its tasks, the spec,
+    pickling, result transfer, writing the maps, idle workers at the end)."""
     rows = []
     configs = [("synchronous", 1, {"scheduler": "synchronous"}),
                ("processes", 1, {"scheduler": "processes", "workers": 1}),
@@ -193,9 +182,8 @@ def _scaling(data: dict, folder: Path, n_texels: int) -> list[dict]:
                 "task_fit_seconds": busy / res.n_blocks}
 
     for sched, workers, kw in configs:
-        start = _pool_start(workers) if sched == "processes" else 0.0
         res, wall, maps_, _ = _run(data, folder, f"scale-{sched}-{workers}", **kw)
-        rows.append(row(sched, workers, res, wall, min(start, wall), maps_))
+        rows.append(row(sched, workers, res, wall, res.start_seconds, maps_))
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -257,8 +245,8 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
                  "maps file); a CPU-second = the process's CPU time of that call (one "
                  "thread: what one free core would give, less the cache and memory "
                  "contention of a shared machine); the scaling rows include the pool or "
-                 "cluster start (start_seconds, measured apart: a pool started and stopped "
-                 "on its own)")
+                 "cluster start (start_seconds: a pool's every worker spawned and through "
+                 "its initializer, timed inside the run; the cluster's start and imports)")
     notes.append(f"converged {res.texels_converged} of {res.texels_fitted}")
     sb = stages
     notes.append("one block of {} texels: read {:.3f} s, group {:.3f} s, pack {:.3f} s, "

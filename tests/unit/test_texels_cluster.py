@@ -76,6 +76,8 @@ def test_process_pool(data, reference, tmp_path):
     run = fit_texels("blinn_phong", data, tmp_path / "p.h5", block=2, scheduler="processes",
                      workers=2, progress=False)
     assert run.scheduler == "processes"
+    # both workers spawned and through their initializer before the first block
+    assert 0.0 < run.start_seconds < run.seconds
     _same(load_maps(tmp_path / "p.h5"), reference)
 
 

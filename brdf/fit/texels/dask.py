@@ -80,19 +80,27 @@ def check_scheduler(scheduler: Any) -> None:
                              f"such as 'tcp://host:8786'; got {scheduler!r}")
 
 
-def run_tasks(client, name, workers, fn, items, args, finished, prefix) -> None:
+def run_tasks(client, name, workers, fn, items, args, finished, prefix) -> float:
+    """Run the tasks (see the module doc); returns the seconds the local process pool
+    took to start (every worker spawned and through its initializer; 0 otherwise)."""
     if client is None:
-        _run_local(fn, items, args, finished, name, workers, prefix)
-    else:
-        with client.as_current():  # as_completed looks the client up
-            _run_distributed(client, fn, items, args, finished, prefix)
+        return _run_local(fn, items, args, finished, name, workers, prefix)
+    with client.as_current():  # as_completed looks the client up
+        _run_distributed(client, fn, items, args, finished, prefix)
+    return 0.0
 
 
-def _warm_worker() -> None:
+_BARRIER = None  # a worker's copy of its pool's start barrier (set by _warm_worker)
+
+
+def _warm_worker(barrier=None) -> None:
     """Pool initializer: import the fitting code and load the compiled block solver
     from numba's cache (one tiny Lambert fit) once per worker process, while the pool
     starts, rather than inside its first task."""
     import numpy as np
+
+    global _BARRIER
+    _BARRIER = barrier
 
     from .. import compiled
     from ..layout import Layout
@@ -105,30 +113,51 @@ def _warm_worker() -> None:
     compiled.solve_many(pl, wi, wi, 0.1 * one, one, np.array([2]), max_it=1)
 
 
+def _ready(timeout: float) -> int:
+    """A start task: returns once every worker of the pool runs one (the barrier)."""
+    import threading
+
+    if _BARRIER is not None:
+        try:
+            _BARRIER.wait(timeout)
+        except threading.BrokenBarrierError:  # a worker late: start anyway
+            pass
+    return os.getpid()
+
+
 @contextlib.contextmanager
 def _pool(name: str, workers: int | None):
+    """``(pool, start seconds)``: ``None`` for synchronous; a process pool is started
+    (every worker spawned and through :func:`_warm_worker`) before it is handed over."""
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     if name == "synchronous":
-        yield None
+        yield None, 0.0
         return
     n = workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
     if name == "threads":
         pool = ThreadPoolExecutor(n)
     else:
         import multiprocessing
 
-        pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_warm_worker)
+        ctx = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=_warm_worker,
+                                   initargs=(ctx.Barrier(n),))
     try:
-        yield pool
+        if name != "threads":
+            for fut in [pool.submit(_ready, 120.0) for _ in range(n)]:
+                fut.result()
+        yield pool, time.perf_counter() - t0
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_local(fn, specs, args, finished, name: str, workers: int | None, prefix: str) -> None:
+def _run_local(fn, specs, args, finished, name: str, workers: int | None,
+               prefix: str) -> float:
     """Blocks on one local pool kept for the run (in this process when synchronous),
     at most two a worker in flight; each is handed to ``finished`` as it completes.
+    Returns the pool's start seconds.
 
     The tasks go straight to the pool (:mod:`concurrent.futures`): dask's local
     scheduler would add a graph walk over every block's arrays (~10 ms a block on the
@@ -137,11 +166,11 @@ def _run_local(fn, specs, args, finished, name: str, workers: int | None, prefix
     """
     from concurrent.futures import FIRST_COMPLETED, wait
 
-    with _pool(name, workers) as pool:
+    with _pool(name, workers) as (pool, start):
         if pool is None:
             for b, spec in specs:
                 finished(b, fn(spec, *args))
-            return
+            return start
         window = 2 * (workers or os.cpu_count() or 1)
         it = iter(specs)
         inflight: dict[Any, int] = {}
@@ -152,7 +181,7 @@ def _run_local(fn, specs, args, finished, name: str, workers: int | None, prefix
                     if len(inflight) >= window:
                         break
                 if not inflight:
-                    return
+                    return start
                 done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
                 for fut in done:
                     finished(inflight.pop(fut), fut.result())  # a task's error is raised here

@@ -39,6 +39,8 @@ class TexelRun:
     scheduler: str
     workers: int | None
     mcmc_texels: int = 0
+    #: seconds the local process pool took to start (spawn, imports, kernels; 0 else)
+    start_seconds: float = 0.0
 
     @property
     def texels_per_second(self) -> float:
@@ -117,6 +119,7 @@ class _Counts:
     failed: int = 0
     run: int = 0
     mcmc: int = 0
+    start: float = 0.0
 
 
 def _fit_all(job: _Job, run: _RunOptions, client, t_start: float) -> TexelRun:
@@ -134,7 +137,8 @@ def _fit_all(job: _Job, run: _RunOptions, client, t_start: float) -> TexelRun:
     return TexelRun(job.output, job.src.n_texels, writer.n_blocks, counts.run,
                     writer.n_blocks - len(todo), counts.fitted, counts.converged,
                     counts.failed, time.perf_counter() - t_start, name,
-                    run.workers if client is None else None, counts.mcmc)
+                    run.workers if client is None else None, counts.mcmc,
+                    counts.start)
 
 
 def _todo_blocks(writer) -> tuple[list[int], int]:
@@ -188,8 +192,9 @@ def _fit_blocks(job: _Job, run: _RunOptions, client, name: str, writer, todo: li
             run.on_block(b, n_done)
 
     with _bar(run.progress, n_todo, "fit texels") as bar:
-        run_tasks(client, name, run.workers, fit_block, specs(),
-                  (job.model_dict, job.labels, job.options), finished, "fit-block")
+        counts.start = run_tasks(client, name, run.workers, fit_block, specs(),
+                                 (job.model_dict, job.labels, job.options), finished,
+                                 "fit-block")
 
 
 def _sample_texels(job: _Job, run: _RunOptions, client, name: str, writer,
