@@ -94,23 +94,31 @@ _BARRIER = None  # a worker's copy of its pool's start barrier (set by _warm_wor
 
 
 def _warm_worker(barrier=None) -> None:
-    """Pool initializer: import the fitting code and load the compiled block solver
-    from numba's cache (one tiny Lambert fit) once per worker process, while the pool
-    starts, rather than inside its first task."""
+    """Pool initializer: import the fitting code and run one tiny Lambert + GGX block
+    fit (checks, layout, the compiled solver loaded from numba's cache, the standard
+    errors) once per worker process, while the pool starts, rather than inside its
+    first task."""
     import numpy as np
+
+    from ..least_squares import resolve_model
+    from .fit import _labels_and_names, fit_block
+    from .sources import open_texels
 
     global _BARRIER
     _BARRIER = barrier
-
-    from .. import compiled
-    from ..layout import Layout
-    from ..least_squares import resolve_model
-    from . import batched, fit  # noqa: F401
-
-    pl = compiled.plan(Layout(resolve_model("lambert"), None), "l2")
-    wi = np.tile([[0.0, 0.0, 1.0]], (1, 2, 1))
-    one = np.ones((1, 2, 1))
-    compiled.solve_many(pl, wi, wi, 0.1 * one, one, np.array([2]), max_it=1)
+    rng = np.random.default_rng(0)
+    wo = np.abs(rng.normal(size=(12, 3))) + 0.2
+    wo /= np.linalg.norm(wo, axis=1, keepdims=True)
+    data = {"wi": np.tile([0.0, 0.0, 1.0], (12, 1)), "wo": wo,
+            "values": np.full((12, 3), 0.1), "sigma": np.full((12, 3), 0.01),
+            "wavelengths": np.array([450.0, 550.0, 650.0]), "positions": np.zeros((12, 2))}
+    model = {"type": "sum", "components": [{"type": "lambert"},
+                                           {"type": "ggx", "fresnel": "schlick"}]}
+    options = {"measure_eval": False, "threads": 1}
+    spec = open_texels(data).spec(0, 1)
+    spec.meta = dict(spec.meta, ny=1)
+    labels, _ = _labels_and_names(resolve_model(model), data["wavelengths"], options)
+    fit_block(spec, model, labels, options)
 
 
 def _ready(timeout: float) -> int:
