@@ -2,10 +2,11 @@
 
 - :func:`run_tasks` runs ``fn(spec, *args)`` for every ``(id, spec)`` and calls
   ``finished(id, result)`` in the calling process as each task completes;
-- local schedulers (``"processes"``, ``"threads"``, ``"synchronous"``): batches of
-  ``dask.delayed`` tasks through :func:`dask.compute` on one pool kept for the run,
-  with a dask ``posttask`` callback (it runs in the calling thread) that hands each
-  result over the moment its task finishes;
+- local schedulers (``"processes"``, ``"threads"``, ``"synchronous"``): the tasks on
+  one :mod:`concurrent.futures` pool kept for the run (its workers import the fitting
+  code once, as the pool starts), twice the workers in flight, each result handed
+  over in the calling process the moment its task finishes; ``"synchronous"`` runs
+  them in this process;
 - a ``distributed.Client``: futures with :func:`distributed.as_completed` and a
   bounded number in flight (twice the cluster's threads).
 """
@@ -15,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import os
 import time
-import uuid
 from typing import Any
 
 from ..._checks import describe
@@ -80,62 +80,122 @@ def check_scheduler(scheduler: Any) -> None:
                              f"such as 'tcp://host:8786'; got {scheduler!r}")
 
 
-def run_tasks(client, name, workers, fn, items, args, finished, prefix) -> None:
+def run_tasks(client, name, workers, fn, items, args, finished, prefix) -> float:
+    """Run the tasks (see the module doc); returns the seconds the local process pool
+    took to start (every worker spawned and through its initializer; 0 otherwise)."""
     if client is None:
-        _run_local(fn, items, args, finished, name, workers, prefix)
-    else:
-        with client.as_current():  # as_completed looks the client up
-            _run_distributed(client, fn, items, args, finished, prefix)
+        return _run_local(fn, items, args, finished, name, workers, prefix)
+    with client.as_current():  # as_completed looks the client up
+        _run_distributed(client, fn, items, args, finished, prefix)
+    return 0.0
+
+
+_BARRIER = None  # a worker's copy of its pool's start barrier (set by _warm_worker)
+
+
+def _warm_worker(barrier=None) -> None:
+    """Pool initializer: import the fitting code and run one tiny Lambert + GGX block
+    fit (checks, layout, the compiled solver loaded from numba's cache, the standard
+    errors) once per worker process, while the pool starts, rather than inside its
+    first task."""
+    import numpy as np
+
+    from ..least_squares import resolve_model
+    from .fit import _labels_and_names, fit_block
+    from .sources import open_texels
+
+    global _BARRIER
+    _BARRIER = barrier
+    rng = np.random.default_rng(0)
+    wo = np.abs(rng.normal(size=(12, 3))) + 0.2
+    wo /= np.linalg.norm(wo, axis=1, keepdims=True)
+    data = {"wi": np.tile([0.0, 0.0, 1.0], (12, 1)), "wo": wo,
+            "values": np.full((12, 3), 0.1), "sigma": np.full((12, 3), 0.01),
+            "wavelengths": np.array([450.0, 550.0, 650.0]), "positions": np.zeros((12, 2))}
+    model = {"type": "sum", "components": [{"type": "lambert"},
+                                           {"type": "ggx", "fresnel": "schlick"}]}
+    options = {"measure_eval": False, "threads": 1}
+    spec = open_texels(data).spec(0, 1)
+    spec.meta = dict(spec.meta, ny=1)
+    labels, _ = _labels_and_names(resolve_model(model), data["wavelengths"], options)
+    fit_block(spec, model, labels, options)
+
+
+def _ready(timeout: float) -> int:
+    """A start task: returns once every worker of the pool runs one (the barrier)."""
+    import threading
+
+    if _BARRIER is not None:
+        try:
+            _BARRIER.wait(timeout)
+        except threading.BrokenBarrierError:  # a worker late: start anyway
+            pass
+    return os.getpid()
 
 
 @contextlib.contextmanager
 def _pool(name: str, workers: int | None):
+    """``(pool, start seconds)``: ``None`` for synchronous; a process pool is started
+    (every worker spawned and through :func:`_warm_worker`) before it is handed over."""
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     if name == "synchronous":
-        yield None
+        yield None, 0.0
         return
     n = workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
     if name == "threads":
         pool = ThreadPoolExecutor(n)
     else:
         import multiprocessing
 
-        pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"))
+        ctx = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=_warm_worker,
+                                   initargs=(ctx.Barrier(n),))
     try:
-        yield pool
+        if name != "threads":
+            for fut in [pool.submit(_ready, 120.0) for _ in range(n)]:
+                fut.result()
+        yield pool, time.perf_counter() - t0
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_local(fn, specs, args, finished, name: str, workers: int | None, prefix: str) -> None:
-    """Batches of blocks through dask's local scheduler; each written when it finishes."""
-    import dask
-    from dask.callbacks import Callback
+def _run_local(fn, specs, args, finished, name: str, workers: int | None,
+               prefix: str) -> float:
+    """Blocks on one local pool kept for the run (in this process when synchronous),
+    at most two a worker in flight; each is handed to ``finished`` as it completes.
+    Returns the pool's start seconds.
 
-    keys: dict[str, int] = {}
-    token = uuid.uuid4().hex[:12]  # dask callbacks are process-wide: keys unique to this run
+    The tasks go straight to the pool (:mod:`concurrent.futures`): dask's local
+    scheduler would add a graph walk over every block's arrays (~10 ms a block on the
+    ``texels`` benchmark) and a barrier per batch, and brings nothing for
+    independent tasks.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
 
-    def posttask(key, result, dsk, state, worker_id):  # runs in the calling thread
-        if key in keys:
-            finished(keys.pop(key), result)
-
-    n = workers or os.cpu_count() or 1
-    batch = max(32 * n, 64)  # blocks per dask.compute: few barriers, results written as they come
-    with _pool(name, workers) as pool, Callback(posttask=posttask):
+    with _pool(name, workers) as (pool, start):
+        if pool is None:
+            for b, spec in specs:
+                finished(b, fn(spec, *args))
+            return start
+        window = 2 * (workers or os.cpu_count() or 1)
         it = iter(specs)
-        while True:
-            tasks = []
-            for b, spec in it:
-                key = f"{prefix}-{token}-{b}"
-                keys[key] = b
-                tasks.append(dask.delayed(fn, pure=False)(spec, *args, dask_key_name=key))
-                if len(tasks) >= batch:
-                    break
-            if not tasks:
-                return
-            kw = {} if pool is None else {"pool": pool, "num_workers": n}
-            dask.compute(*tasks, scheduler=name, **kw)
+        inflight: dict[Any, int] = {}
+        try:
+            while True:
+                for b, spec in it:
+                    inflight[pool.submit(fn, spec, *args)] = b
+                    if len(inflight) >= window:
+                        break
+                if not inflight:
+                    return start
+                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    finished(inflight.pop(fut), fut.result())  # a task's error is raised here
+        finally:
+            for fut in inflight:
+                fut.cancel()
 
 
 def _run_distributed(client, fn, specs, args, finished, prefix: str) -> None:

@@ -10,10 +10,9 @@ the blocks in flight and a rerun skips the done blocks.
 
 Schedulers (:mod:`brdf.fit.texels.dask`)
 ---------------------------------------
-- ``"processes"``, ``"threads"`` or ``"synchronous"``: dask's local schedulers on
-  a pool kept for the whole run (default: a process pool when there are 64 texels
-  or more to fit, else synchronous); blocks go in batches and a dask
-  ``posttask`` callback writes each block the moment it finishes;
+- ``"processes"``, ``"threads"`` or ``"synchronous"``: a local pool kept for the
+  whole run (default: a process pool when there are 64 texels or more to fit, else
+  synchronous, in this process); each block is written the moment it finishes;
 - an address (``"tcp://host:8786"``) or a ``distributed.Client``: the tasks run on
   that cluster; :func:`distributed.as_completed` hands results back as they
   finish, with a bounded number of blocks in flight.
@@ -26,8 +25,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,40 +40,12 @@ from .dask import (
     check_scheduler,
     connect,
     require_dask,
-    run_tasks,
 )
+from .run import TexelRun, _fit_all, _Job, _jsonable_options, _RunOptions
 from .sources import BlockSpec, open_texels
 
 __all__ = ["fit_texels", "fit_block", "TexelRun", "MissingDependencyError", "SCHEDULERS",
            "require_dask", "connect"]
-
-
-@dataclass
-class TexelRun:
-    """What a :func:`fit_texels` call did."""
-
-    path: Path
-    n_texels: int
-    n_blocks: int
-    blocks_run: int
-    blocks_skipped: int
-    texels_fitted: int
-    texels_converged: int
-    texels_failed: int
-    seconds: float
-    scheduler: str
-    workers: int | None
-    mcmc_texels: int = 0
-
-    @property
-    def texels_per_second(self) -> float:
-        return self.texels_fitted / self.seconds if self.seconds > 0 else float("nan")
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["path"] = str(self.path)
-        d["texels_per_second"] = self.texels_per_second
-        return d
 
 
 def fit_block(spec: BlockSpec, model: dict, labels: list[str], options: dict) -> dict:
@@ -129,11 +99,15 @@ def fit_block(spec: BlockSpec, model: dict, labels: list[str], options: dict) ->
     return out
 
 
-#: the largest default block (texels per task)
+#: the largest default block (texels per task) of a texel-by-texel fit (~0.05 s a texel)
 MAX_BLOCK = 64
+#: the largest default block of the compiled block path (~1 ms a texel: ~1 s a task, so
+#: the per-task cost of a pool or cluster, ~5-50 ms, stays under 10 %)
+MAX_BLOCK_COMPILED = 1024
 
 
-def _auto_block(output: Path, resume: bool, overwrite: bool, src, client, workers) -> int:
+def _auto_block(output: Path, resume: bool, overwrite: bool, src, client, workers,
+                largest: int = MAX_BLOCK) -> int:
     """The default block size (see :func:`fit_texels`)."""
     if output.exists() and resume and not overwrite:
         try:
@@ -145,7 +119,7 @@ def _auto_block(output: Path, resume: bool, overwrite: bool, src, client, worker
     else:
         n_workers = workers or os.cpu_count() or 1
     n = max(1, int(np.sum(src.has_data)))
-    return int(max(1, min(MAX_BLOCK, -(-n // (4 * n_workers)))))
+    return int(max(1, min(largest, -(-n // (4 * n_workers)))))
 
 
 def _check_block(block: Any) -> int:
@@ -165,37 +139,6 @@ def _labels_and_names(model, wavelengths, options: dict) -> tuple[list[str], lis
     for e in lay.entries:
         names.extend([e.name] * e.size)
     return list(lay.labels), names
-
-
-def _open_or_create(output: Path, src, model: dict, labels, names, loss, options: dict,
-                    block: int, resume: bool, overwrite: bool, mc: dict | None) -> None:
-    want = {"model": model, "labels": labels, "block": block, "loss": str(loss),
-            "options": options}
-    if mc is not None:  # a rerun without mcmc= resumes the least squares and skips the MCMC
-        want["mcmc"] = mc["record"]
-    if output.exists() and not overwrite:
-        if not resume:
-            raise BRDFValueError(f"output {str(output)!r} exists; pass resume=True to continue "
-                                 "it or overwrite=True to start again")
-        meta = _maps.read_meta(output)
-        diff = [k for k, v in want.items() if meta.get(k) != v]
-        if meta["x"].shape != src.x.shape or not np.array_equal(meta["x"], src.x) or \
-                meta["y"].shape != src.y.shape or not np.array_equal(meta["y"], src.y):
-            diff.append("texel grid (x, y)")
-        if diff:
-            raise BRDFValueError(
-                f"output {str(output)!r} holds maps of another run (different {', '.join(diff)}); "
-                "use another output path or overwrite=True")
-        return
-    _maps.create(output, x=src.x, y=src.y, labels=labels, names=names, model=model, loss=loss,
-                 options=options, source=src.description, block=block, has_data=src.has_data,
-                 units=str(src.description.get("position_units", "1")), mcmc=mc)
-
-
-def _jsonable_options(options: dict) -> dict:
-    from ..._json import to_jsonable
-
-    return json.loads(json.dumps(to_jsonable(dict(sorted(options.items())))))
 
 
 def fit_texels(
@@ -234,8 +177,9 @@ def fit_texels(
     block : int, optional
         Texels per dask task (and per done mark).  Default: the block size of the
         output being resumed, else enough blocks for every worker to have four
-        (``ceil(texels / (4 * workers))``, at most :data:`MAX_BLOCK`), so that a
-        9-texel job on 2 workers runs on both.
+        (``ceil(texels / (4 * workers))``, at most :data:`MAX_BLOCK_COMPILED` when
+        the compiled block path covers the model and options, else :data:`MAX_BLOCK`),
+        so that a 9-texel job on 2 workers runs on both.
     scheduler : {"processes", "threads", "synchronous"}, str address or Client, optional
         Default: dask's local process pool (``"processes"``) when there are 64 texels
         or more to fit and more than one CPU, else ``"synchronous"`` (a pool costs
@@ -320,99 +264,16 @@ def fit_texels(
         mc = plan_mcmc(mcmc, src, mdl, mcmc_options or {}, fit_options)
     client = None if scheduler is None or scheduler in SCHEDULERS else connect(scheduler,
                                                                                timeout)
+    job = _Job(Path(output), src, model_dict, labels, names, loss, options, block or 0, mc)
+    run = _RunOptions(scheduler, workers, resume, overwrite, progress, fsync, on_block)
     try:
         if block is None:
-            block = _auto_block(Path(output), resume, overwrite, src, client, workers)
-        return _fit_all(output, src, model_dict, labels, names, loss, options, block, resume,
-                        overwrite, mc, client, scheduler, workers, progress, fsync, on_block,
-                        t_start)
+            from .batched import covers
+
+            largest = MAX_BLOCK_COMPILED if covers(mdl, options) else MAX_BLOCK
+            job.block = _auto_block(job.output, resume, overwrite, src, client, workers,
+                                    largest)
+        return _fit_all(job, run, client, t_start)
     finally:
         if client is not None and client is not scheduler:  # a client we opened
             client.close()
-
-
-def _fit_all(output, src, model_dict, labels, names, loss, options, block, resume, overwrite,
-             mc, client, scheduler, workers, progress, fsync, on_block, t_start) -> TexelRun:
-    """The body of :func:`fit_texels` once the inputs are checked and the cluster reached."""
-    output = Path(output)
-    jopts = _jsonable_options(options)
-    _open_or_create(output, src, model_dict, labels, names, loss, jopts, block, resume,
-                    overwrite, mc)
-    counts = {"fitted": 0, "converged": 0, "failed": 0, "run": 0, "mcmc": 0}
-    with _maps.MapsWriter(output, fsync=fsync) as writer:
-        done = writer.done()
-        has = writer.has_data()
-        todo = []
-        for b in np.flatnonzero(~done):
-            lo, hi = writer.block_range(int(b))
-            if has[lo:hi].any():
-                todo.append(int(b))
-            else:
-                writer.mark_done(int(b))
-        n_todo = int(sum(has[slice(*writer.block_range(b))].sum() for b in todo))
-        if client is not None:
-            name = "distributed"
-        elif scheduler is None:  # a process pool costs seconds to start: worth it past ~64 fits
-            name = "processes" if n_todo >= 64 and (workers or os.cpu_count() or 1) > 1 \
-                else "synchronous"
-        else:
-            name = scheduler
-        n_done = int(writer.done().sum())
-
-        def specs() -> Iterable[tuple[int, BlockSpec]]:
-            for b in todo:
-                spec = src.spec(*writer.block_range(b))
-                spec.meta = dict(spec.meta or {}, ny=src.y.size)
-                yield b, spec
-
-        def finished(b: int, result: dict) -> None:
-            nonlocal n_done
-            writer.write_block(b, result)
-            n_done += 1
-            st = result["status"]
-            ok = (st >= -1)
-            counts["fitted"] += int(ok.sum())
-            counts["converged"] += int(result["converged"][ok].astype(bool).sum())
-            counts["failed"] += int(np.sum(st == _maps.FAILED))
-            counts["run"] += 1
-            bar.update(int(ok.sum() + np.sum(st == _maps.FAILED)))
-            if on_block is not None:
-                on_block(b, n_done)
-
-        with _bar(progress, n_todo, "fit texels") as bar:
-            run_tasks(client, name, workers, fit_block, specs(), (model_dict, labels, options),
-                 finished, "fit-block")
-        if mc is not None:
-            from .mcmc import sample_texel
-
-            m_done = writer.mcmc_done()
-            m_todo = [i for i in range(m_done.size) if not m_done[i]]
-
-            def m_specs():
-                for i in m_todo:
-                    ix, iy = (int(v) for v in mc["texels"][i])
-                    t = ix * src.y.size + iy
-                    spec = src.spec(t, t + 1)
-                    spec.meta = dict(spec.meta or {}, ny=src.y.size)
-                    yield i, spec
-
-            def m_finished(i: int, result: dict) -> None:
-                writer.write_mcmc(i, result)
-                counts["mcmc"] += 1
-                mbar.update(1)
-
-            with _bar(progress, len(m_todo), "mcmc texels") as mbar:
-                run_tasks(client, name, workers, sample_texel, m_specs(),
-                     (model_dict, mc["labels"], mc["options"]), m_finished, "mcmc-texel")
-    return TexelRun(output, src.n_texels, writer.n_blocks, counts["run"],
-                    writer.n_blocks - len(todo), counts["fitted"], counts["converged"],
-                    counts["failed"], time.perf_counter() - t_start, name,
-                    workers if client is None else None, counts["mcmc"])
-
-
-def _bar(progress: bool, total: int, desc: str):
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, unit="texel", desc=desc, disable=not progress, leave=False)
-
-
