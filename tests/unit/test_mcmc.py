@@ -354,3 +354,32 @@ def test_corner_plot_of_a_single_parameter(tmp_path):
     model = M.create("lambert", albedo=0.5)
     post = sample(model, _data(model, 100, 0.02, 19), max_steps=100, progress=False)
     assert post.corner(tmp_path / "one.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("likelihood", ["gaussian", "student_t"])
+def test_batched_kernel_covers_per_band_fresnel(likelihood):
+    """eta (dielectric coat) and eta, k (conductor) free per band, as an RGB fit of a
+    measured file has them: the compiled pass equals the model walker by walker."""
+    wl = np.array([450.0, 550.0, 650.0])
+    cases = [
+        M.create("lambert", albedo=[0.6, 0.3, 0.2])
+        + M.create("ggx", alpha=0.3, fresnel="dielectric", eta=[1.45, 1.5, 1.6]),
+        M.create("ggx", alpha=0.2, eta=[0.2, 0.9, 1.1], k=[3.9, 2.4, 2.2]),
+    ]
+    rng = np.random.default_rng(5)
+    for model in cases:
+        wi, wo = random_hemisphere(rng, 200), random_hemisphere(rng, 200)
+        f = model.eval(wi, wo, wl)
+        sig = 0.03 * f + 1e-3
+        fd = as_fit_data({"wi": wi, "wo": wo, "wavelengths": wl,
+                          "values": f + sig * rng.standard_normal(f.shape), "sigma": sig})
+        lay = Layout(model, wl)
+        assert any(n.endswith("eta") for n in lay.band_names)
+        pri = resolve_priors(lay.decls, lay.free_names(), None)
+        fast = LogPosterior(lay, fd, pri, likelihood=likelihood)
+        slow = LogPosterior(lay, fd, pri, likelihood=likelihood, batched=False)
+        assert fast._batch is not None and slow._batch is None
+        theta0 = lay.natural(lay.to_free(model.values))
+        s = fast.coordinates(theta0)[None] + 0.01 * rng.standard_normal(
+            (37, fast.ndim))
+        np.testing.assert_allclose(fast(s), slow(s), rtol=1e-11)

@@ -285,3 +285,20 @@ def test_compiled_rg_paths_equal_the_numpy_ones():
     got = fresnel_rg.uniform_log_prior(r[ok], e1[ok], k1[ok], (0.5, 3.0), (1.0, 5.0))
     np.testing.assert_allclose(got, ref[ok], rtol=1e-12)
     assert np.isfinite(got).sum() > 100
+
+
+def test_status_says_which_side_of_the_coverage_range_misfits():
+    from types import SimpleNamespace
+
+    from brdf.fit.bayes.posterior import Posterior
+
+    def status(cov):
+        ns = SimpleNamespace(converged=True, reason="", coverage={
+            "coverage": cov, "range": (0.86, 0.938), "fits": 0.86 <= cov <= 0.938})
+        ns.fits = Posterior.fits.fget(ns)
+        return Posterior.status.fget(ns)
+
+    assert status(0.9) == "converged"
+    assert "noise over-states the scatter" in status(0.946) and "above" in status(0.946)
+    low = status(0.006)
+    assert "model does not fit the data" in low and "below" in low and "noise" not in low

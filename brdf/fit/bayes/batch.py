@@ -143,9 +143,11 @@ class BatchLikelihood:
         post = self.post
         n = post.layout.n_free
         cols, vals = {}, {}
+        n_cols = {}
         for role, default in (("alpha", 1.0), ("eta", 1.0), ("k", 0.0), ("f0", 0.0)):
             how = self.roles.get(role)
-            cols[role] = how[1] if how is not None and how[0] == "col" else -1
+            cols[role] = how[1] if how is not None and how[0] in ("col", "cols") else -1
+            n_cols[role] = how[2] if how is not None and how[0] == "cols" else 1
             vals[role] = float(how[1]) if how is not None and how[0] == "fixed" else default
         how = self.roles.get("kd")
         kd_fixed = np.zeros(1)
@@ -163,7 +165,8 @@ class BatchLikelihood:
                     lin_kd=self.lin_kd, lin_f0=self.lin_f0, m=self.m, student=self.student,
                     c_alpha=cols["alpha"], c_eta=cols["eta"], c_k=cols["k"], c_f0=cols["f0"],
                     kd_mode=kd_mode, kd_col=kd_col, kd_n=kd_n,
-                    c_disc=extra.get("discrepancy", -1), c_noise=extra.get("noise", -1))
+                    c_disc=extra.get("discrepancy", -1), c_noise=extra.get("noise", -1),
+                    eta_n=n_cols["eta"], k_n=n_cols["k"])
         fcfg = dict(slv0=self.slv0, nu=post.nu, c_t=post._c_t, v_alpha=vals["alpha"],
                     v_eta=vals["eta"], v_k=vals["k"], v_f0=vals["f0"])
         mw = max(self.m, 1)
@@ -243,8 +246,9 @@ def analyse(post):
             if full in col:
                 e = col[full]
                 if full in layout.band_names:
-                    if role != "kd" or e.size != n_l:
-                        return None  # only the diffuse albedo may vary per band
+                    per_band_ok = role == "kd" or (role in ("eta", "k") and kind in (2, 3))
+                    if not per_band_ok or e.size != n_l:
+                        return None  # the albedo, eta and k may vary per band
                     roles[role] = ("cols", e.start, e.size)
                 else:
                     roles[role] = ("col", e.start)

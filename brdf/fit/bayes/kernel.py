@@ -140,7 +140,11 @@ def _conductor(c, p1, p2, K, wt, g, s_b):
 @njit(inline="always", **_OPTS)
 def _spec_point(gp, wt, a2, ia2, norm, p1, p2, fixed, dist, corr, kind, lin_f0, K, g, s_a,
                 s_b):
-    """Add one aperture point's specular term (weight ``wt``) to the walkers' sums."""
+    """Add one aperture point's specular term (weight ``wt``) to the walkers' sums.
+
+    ``p1``, ``p2`` and ``s_b`` are (F, walkers): F = 1, or one Fresnel row per band when
+    eta (and k) vary per band (the geometry ``g`` is shared by the rows).
+    """
     c = gp[12]
     n = a2.shape[0]
     if dist == 0:
@@ -153,15 +157,17 @@ def _spec_point(gp, wt, a2, ia2, norm, p1, p2, fixed, dist, corr, kind, lin_f0, 
         t = t2 * t2 * t
         for w in range(n):
             s_a[w] += wt * g[w] * (K[2] - t)
-            s_b[w] += wt * g[w] * t
+            s_b[0, w] += wt * g[w] * t
     elif fixed >= 0.0:
         for w in range(n):
-            s_b[w] += wt * g[w] * fixed
+            s_b[0, w] += wt * g[w] * fixed
     elif kind == 3:
-        _conductor(c, p1, p2, K, wt, g, s_b)
+        for f in range(s_b.shape[0]):
+            _conductor(c, p1[f], p2[f], K, wt, g, s_b[f])
     else:
-        for w in range(n):
-            s_b[w] += wt * g[w] * _fresnel(kind, c, p1[w], p2[w], K)
+        for f in range(s_b.shape[0]):
+            for w in range(n):
+                s_b[f, w] += wt * g[w] * _fresnel(kind, c, p1[f, w], p2[f, w], K)
 
 
 @njit(inline="always", **_OPTS)
@@ -237,7 +243,8 @@ def _mass(lo, hi, mu, sd):
 
 #: layout of the integer configuration of :func:`loglike`
 ICFG = ("has_d", "has_s", "dist", "corr", "kind", "lin_kd", "lin_f0", "m", "student",
-        "c_alpha", "c_eta", "c_k", "c_f0", "kd_mode", "kd_col", "kd_n", "c_disc", "c_noise")
+        "c_alpha", "c_eta", "c_k", "c_f0", "kd_mode", "kd_col", "kd_n", "c_disc", "c_noise",
+        "eta_n", "k_n")
 #: layout of its float configuration (the v_* are the values of roles without a column)
 FCFG = ("slv0", "nu", "c_t", "v_alpha", "v_eta", "v_k", "v_f0")
 
@@ -271,6 +278,8 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, fref2, mask, theta, icfg, fc
     kind, lin_kd, lin_f0, m, student = icfg[4], icfg[5] != 0, icfg[6] != 0, icfg[7], icfg[8] != 0
     c_alpha, c_eta, c_k, c_f0 = icfg[9], icfg[10], icfg[11], icfg[12]
     kd_mode, kd_col, kd_n, c_disc, c_noise = icfg[13], icfg[14], icfg[15], icfg[16], icfg[17]
+    eta_n, k_n = icfg[18], icfg[19]  # columns of eta and k: 1, or one per band
+    fr_n = max(eta_n, k_n)
     slv0, nu, c_t = fcfg[0], fcfg[1], fcfg[2]
     v_alpha, v_eta, v_k, v_f0 = fcfg[3], fcfg[4], fcfg[5], fcfg[6]
     use_fixed = fixed_f.shape[0] > 0
@@ -287,8 +296,8 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, fref2, mask, theta, icfg, fc
         a2 = np.empty(nb)
         ia2 = np.empty(nb)
         norm = np.empty(nb)
-        bp1 = np.zeros(nb)
-        bp2 = np.zeros(nb)
+        bp1 = np.zeros((fr_n, nb))
+        bp2 = np.zeros((fr_n, nb))
         bd2 = np.zeros(nb)
         bn2 = np.zeros(nb)
         bkd = np.zeros((nb, kd_n))
@@ -298,17 +307,20 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, fref2, mask, theta, icfg, fc
             a2[w] = a * a
             ia2[w] = 1.0 / a2[w]
             norm[w] = K[5] / a2[w]
-            if kind == 3:  # the kernels' convention (brdf.models.kernels._fresnel)
-                eta = _role(theta, w0 + w, c_eta, v_eta)
-                k = _role(theta, w0 + w, c_k, v_k)
-                bp1[w] = eta * eta - k * k
-                bp2[w] = 4.0 * eta * eta * k * k
-            elif kind == 2:
-                eta = _role(theta, w0 + w, c_eta, v_eta)
-                bp1[w] = eta
-                bp2[w] = 1.0 / (eta * eta)
-            elif kind == 1:
-                bp1[w] = _role(theta, w0 + w, c_f0, v_f0)
+            for f in range(fr_n):
+                ce = c_eta + f if eta_n > 1 else c_eta
+                ck = c_k + f if k_n > 1 else c_k
+                if kind == 3:  # the kernels' convention (brdf.models.kernels._fresnel)
+                    eta = _role(theta, w0 + w, ce, v_eta)
+                    k = _role(theta, w0 + w, ck, v_k)
+                    bp1[f, w] = eta * eta - k * k
+                    bp2[f, w] = 4.0 * eta * eta * k * k
+                elif kind == 2:
+                    eta = _role(theta, w0 + w, ce, v_eta)
+                    bp1[f, w] = eta
+                    bp2[f, w] = 1.0 / (eta * eta)
+                elif kind == 1:
+                    bp1[f, w] = _role(theta, w0 + w, c_f0, v_f0)
             if c_disc >= 0:
                 x = theta[w0 + w, c_disc]
                 bd2[w] = x * x
@@ -324,7 +336,7 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, fref2, mask, theta, icfg, fc
                     elif kd_mode == 3:
                         bkd[w, j] = kd_fixed[j]
         s_a = np.zeros(nb)
-        s_b = np.zeros(nb)
+        s_b = np.zeros((fr_n, nb))
         g = np.empty(nb)
         c = np.zeros(nb)
         slv = np.zeros(nb)
@@ -334,7 +346,8 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, fref2, mask, theta, icfg, fc
         for i in range(n):
             for w in range(nb):
                 s_a[w] = 0.0
-                s_b[w] = 0.0
+                for f in range(fr_n):
+                    s_b[f, w] = 0.0
             if has_s:
                 for p in range(seg[i], seg[i + 1]):
                     wt = pw[p]
@@ -349,8 +362,9 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, fref2, mask, theta, icfg, fc
                 yv = y[i, j]
                 kj = j if kd_n > 1 else 0
                 cd = j if per_band else 0
+                fj = j if fr_n > 1 else 0
                 for w in range(nb):
-                    o = s_b[w]
+                    o = s_b[fj, w]
                     if has_d and not lin_kd:
                         o += bkd[w, kj] * dd
                     e = yv - o

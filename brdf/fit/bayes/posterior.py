@@ -128,8 +128,14 @@ class Posterior:
         if self.fits is False:
             c = self.coverage
             lo, hi = c["range"]
-            out += (f"; model does not fit the data (held-out coverage "
-                    f"{100 * c['coverage']:.1f} % outside [{100 * lo:.1f}, {100 * hi:.1f}] %)")
+            where = f"[{100 * lo:.1f}, {100 * hi:.1f}] %"
+            if c["coverage"] > hi:  # intervals too wide: the spread, not the mean, is off
+                out += (f"; model does not fit the data: its noise over-states the scatter "
+                        f"(held-out coverage {100 * c['coverage']:.1f} % above {where}; a "
+                        "noise that varies over the samples, or sigma in the data, fits)")
+            else:
+                out += (f"; model does not fit the data (held-out coverage "
+                        f"{100 * c['coverage']:.1f} % below {where})")
         return out
 
     # ------------------------------------------------------------ views
