@@ -282,3 +282,17 @@ def _lm(u, max_it, wi, wo, y, w, meta, ri, rf, fixed, work):
             status = 3
             break
     return cost, it, status, n_acc
+
+
+def lm_refine(u0, max_it, wi, wo, y, w, meta, ri, rf, fixed):
+    """:func:`_lm` from ``u0`` (not modified) with its work arrays allocated:
+    ``(u, cost, iterations, status, evaluations)``.  The arrays are those of a
+    :class:`brdf.fit.compiled.Plan` and of :func:`brdf.fit.compiled.weights`."""
+    p, lw = u0.shape[0], int(meta[5])
+    work = (np.zeros((p, p)), np.zeros((p, p)), np.zeros((p, p)), np.zeros((p, p)),
+            np.zeros(p), np.zeros(p), np.zeros(p), np.zeros(p), np.zeros(p),
+            np.zeros((4, lw)), np.zeros((4, lw)), np.zeros((4, lw), np.int64),
+            np.zeros((6, lw)))
+    u = np.array(u0, dtype=float, copy=True)
+    cost, it, status, ev = _lm(u, int(max_it), wi, wo, y, w, meta, ri, rf, fixed, work)
+    return u, float(cost), int(it), int(status), int(ev)

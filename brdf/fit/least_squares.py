@@ -21,12 +21,14 @@ from .._checks import describe
 from .._threads import numba_threads
 from ..errors import BRDFTypeError, BRDFValueError
 from . import compiled
+from ._lm import lm_refine
 from .data import as_fit_data
 from .diagnose import bound_limited, diagnose
 from .initial import InitInfo, Start, inside, starting_points
 from .layout import Layout, current_values
 from .losses import check_loss, metrics
 from .objective import Objective
+from .perband import release_bands
 from .result import FitResult
 from .uncertainty import correlation, covariance, information_criteria
 
@@ -37,6 +39,11 @@ JAC_METHODS = ("auto", "analytic", "2-point", "3-point")
 SOLVERS = ("auto", "compiled", "scipy")
 SPARSE_ABOVE = 4_000_000  # Jacobian entries (32 MB dense) beyond which it is sparse
 SPARSE_BANDS = 6  # per-band fits with at least this many bands use the sparse Jacobian
+#: rounds of band-by-band search + joint refinement of a per-band fit (brdf.fit.perband)
+RELEASE_ROUNDS = 3
+#: ... and another round only when the refinement moved a shared (free) variable by more
+#: than this, relative to 1 + |u|
+RELEASE_MOVE = 1e-3
 
 
 def resolve_model(model_or_name: Any):
@@ -289,21 +296,28 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
                        max_it=1)
     t_start = time.perf_counter()
     if plan is not None:
-        obj.use_sparse = False  # the covariance at the end: dense, exact SVD
+        sparse_choice, obj.use_sparse = obj.use_sparse, False  # the covariance: dense SVD
         run = _optimise_compiled(plan, fd, loss, n_starts, max_nfev)
+        run = _release(obj, plan, fd, loss, run, central=False, ftol=ftol, xtol=xtol,
+                       gtol=gtol)
         if solver == "auto" and (run["status"] == 0 or _at_bounds(layout, run["u"])):
             # the compiled loop ran out of iterations (a lobe on alpha's lower bound under
             # the relative loss) or stopped on a bound (a 0.0024-wide Beckmann lobe of the
             # MERL set: albedo 0 in two bands, the truth 0.05): the scipy path runs too, from
             # its own starts, and the lower cost wins, so "converged" keeps its meaning
+            obj.use_sparse = sparse_choice
             other = _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev,
                                     grid_per_decade, seed)
+            obj.use_sparse = False
             if _cost(obj, other["u"]) <= _cost(obj, run["u"]):
                 plan = None  # reported as the scipy path
-                run = other
+                run = {**other, "released": 0}
     else:
         run = _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev,
                               grid_per_decade, seed)
+        if init == "auto":
+            run = _release(obj, None, fd, loss, run, central=(jac == "3-point"), ftol=ftol,
+                           xtol=xtol, gtol=gtol)
     fit_seconds = time.perf_counter() - t_start
     return _result(obj, model, run, fit_seconds, absolute_sigma=absolute_sigma,
                    measure_eval=measure_eval, options={
@@ -373,6 +387,46 @@ def _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev, grid_p
             "starts": len(starts), "budget": budget, "method": init}
 
 
+def _release(obj, plan, fd, loss, run, *, central, ftol, xtol, gtol) -> dict:
+    """Per-band fits: the band-by-band search of :func:`brdf.fit.perband.release_bands`
+    at the shared values of ``run``, refined jointly (by the compiled loop when ``plan``
+    is set, else scipy's trf); kept when the cost drops, repeated up to
+    :data:`RELEASE_ROUNDS` times while it does and the shared values move."""
+    best = _cost(obj, run["u"])
+    rounds = 0
+    layout = obj.layout
+    shared = np.array([i for e in layout.entries if e.name not in layout.band_names
+                       for i in range(e.start, e.start + e.size)], dtype=np.int64)
+    for _ in range(RELEASE_ROUNDS):
+        u1 = release_bands(obj, run["u"])
+        if u1 is None:
+            break
+        if plan is not None:
+            y, w = compiled.weights(loss, fd)
+            u, _, it, status, ev = lm_refine(
+                u1, run["budget"], np.ascontiguousarray(fd.wi, dtype=float),
+                np.ascontiguousarray(fd.wo, dtype=float), y, w, plan.meta, plan.ri, plan.rf,
+                plan.fixed)
+            new = {"u": u, "nfev": run["nfev"] + it, "njev": run["njev"] + it,
+                   "status": status, "message": _STATUS[status],
+                   "evaluations": run.get("evaluations", 0) + ev}
+        else:
+            problem = _Problem(obj, central=central)
+            sol = _run(problem, u1, max_nfev=run["budget"], ftol=ftol, xtol=xtol, gtol=gtol)
+            new = {"u": sol.x, "nfev": run["nfev"] + sol.nfev,
+                   "njev": run["njev"] + problem.njev, "status": int(sol.status),
+                   "message": str(sol.message)}
+        cost = _cost(obj, new["u"])
+        if not cost < best * (1.0 - 1e-12):
+            break
+        best, rounds = cost, rounds + 1
+        moved = np.abs(new["u"] - run["u"])[shared] / (1.0 + np.abs(run["u"][shared]))
+        run = {**run, **new}
+        if not np.any(moved > RELEASE_MOVE):  # the same shape: the search would repeat
+            break
+    return {**run, "released": rounds}
+
+
 def _result(obj, model, run, fit_seconds, *, absolute_sigma, measure_eval,
             options) -> FitResult:
     """The :class:`FitResult` at the optimum ``run["u"]``: covariance, metrics, report."""
@@ -427,6 +481,7 @@ def _result(obj, model, run, fit_seconds, *, absolute_sigma, measure_eval,
         init={"method": run["method"], "linear": info.linear, "grid": info.grid,
               "grid_points": info.n_points, "evaluations": info.evaluations,
               "starts": run["starts"], "best_grid_cost": info.best_cost,
+              "band_release_rounds": int(run.get("released", 0)),
               "start_values": _plain(current_values(model))},
         absolute_sigma=bool(absolute_sigma),
         at_bounds=at_bounds,
