@@ -17,7 +17,9 @@ report, ``to_dict()`` / JSON and the CLI summary line:
     floor), the message suggests the losses on a relative scale
     (``relative``, ``log``, ``cbrt``) that recover such cases.
 ``rank_deficient``
-    the Jacobian's numerical rank is below the number of free parameters.
+    the Jacobian's numerical rank is below the number of free parameters; the
+    message names the parameters the data leave undetermined (grouped by name, with
+    their bands), and says when an unresolved lobe is the reason.
 ``unresolved_lobe``
     the model's peak in half-vector angle θh is narrower than the data's sampling
     around it: fewer than :data:`MIN_LEVELS` distinct θh values of the data lie
@@ -39,7 +41,8 @@ import numpy as np
 
 from ..geometry import half_vector, polar_angle
 
-__all__ = ["Diagnosis", "diagnose", "bound_limited", "lobe_hwhm", "DYNAMIC_RANGE", "MIN_LEVELS"]
+__all__ = ["Diagnosis", "diagnose", "bound_limited", "lobe_hwhm", "name_labels", "DYNAMIC_RANGE",
+           "MIN_LEVELS"]
 
 #: max / median of the positive data above which an absolute loss is dominated by a peak
 DYNAMIC_RANGE = 1e3
@@ -113,6 +116,30 @@ def lobe_hwhm(model, wavelengths=None, n: int = 600) -> float | None:
     return float(th[k - 1] + (th[k] - th[k - 1]) * g[k - 1] / (g[k - 1] - g[k]))
 
 
+def name_labels(labels: list, n_show: int = 4) -> str:
+    """Parameter labels grouped by name, at most ``n_show`` bands each.
+
+    Examples
+    --------
+    >>> name_labels(["ggx.alpha", "ggx.k[400nm]", "ggx.k[410nm]", "ggx.k[420nm]"], 2)
+    'ggx.alpha, ggx.k[400nm, 410nm +1 more]'
+    """
+    groups: dict[str, list] = {}
+    for lab in labels:
+        name, _, band = str(lab).partition("[")
+        groups.setdefault(name, []).append(band.rstrip("]"))
+    out = []
+    for name, bands in groups.items():
+        bands = [b for b in bands if b]
+        if not bands:
+            out.append(name)
+        elif len(bands) <= n_show:
+            out.append(f"{name}[{', '.join(bands)}]")
+        else:
+            out.append(f"{name}[{', '.join(bands[:n_show])} +{len(bands) - n_show} more]")
+    return ", ".join(out)
+
+
 def _dynamic_range(values: np.ndarray) -> float:
     v = np.abs(np.asarray(values, dtype=float))
     v = v[np.isfinite(v) & (v > 0)]
@@ -145,7 +172,8 @@ def bound_limited(layout, u: np.ndarray, covariance: np.ndarray, near: list,
 
 
 def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
-             at_bounds: list, rank: int, n_free: int, wavelengths=None) -> Diagnosis:
+             at_bounds: list, rank: int, n_free: int, wavelengths=None,
+             undetermined: list | None = None) -> Diagnosis:
     """Checks of a least-squares optimum (see the module docstring).
 
     Parameters
@@ -166,6 +194,9 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
         Numerical rank of the Jacobian and number of free parameters.
     wavelengths : ndarray, optional
         The fit's bands (nm), to evaluate a spectral model.
+    undetermined : list of str, optional
+        Labels of the free entries the Jacobian does not determine (those the
+        covariance marks NaN), named in the ``rank_deficient`` message.
 
     Returns
     -------
@@ -185,17 +216,15 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
                      f"{loss!r} loss is dominated by the peak: try loss='relative' "
                      "(or 'log', 'cbrt')")
         problems.append(line)
-    if rank < n_free:
-        codes.append("rank_deficient")
-        problems.append(f"Jacobian rank {rank} < {n_free} free parameters: "
-                        "some are not determined by the data")
     width = lobe_hwhm(model, wavelengths)
     levels = None
+    unresolved = False
     if width is not None and np.isfinite(width):
         th = np.sort(polar_angle(half_vector(wi, wo)).ravel())
         near = th[th <= 2.0 * width]
         levels = int(np.unique(np.round(near / LEVEL_RESOLUTION)).size)
-        if levels < MIN_LEVELS:
+        unresolved = levels < MIN_LEVELS
+        if unresolved:
             codes.append("unresolved_lobe")
             nxt = th[th > 2.0 * width]
             gap = f"; the nearest other sample is at θh = {np.degrees(nxt[0]):.3g}°" \
@@ -206,5 +235,16 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
                 f"distinct half-vector angle(s) of the data lie within 2 HWHM of the peak"
                 f"{gap}: its width and height are not separately measured (sample "
                 "denser around the specular peak, or fix the lobe's width)")
+    if rank < n_free:
+        codes.insert(len(codes) - int(unresolved), "rank_deficient")
+        line = f"Jacobian rank {rank} < {n_free} free parameters: "
+        if undetermined:
+            line += (f"not determined by the data: {name_labels(undetermined)} (the residuals "
+                     "do not change along the directions they span at the optimum")
+            line += ("; the lobe is narrower than the sampling, see below)" if unresolved
+                     else ")")
+        else:
+            line += "some are not determined by the data"
+        problems.insert(len(problems) - int(unresolved), line)
     status = ",".join(codes) if codes else "converged"
     return Diagnosis(status, problems, better, width, levels)

@@ -452,7 +452,9 @@ def _result(obj, model, run, fit_seconds, *, absolute_sigma, measure_eval,
     diag = diagnose(fitted, fd.wi, fd.wo, fd.values[fd.mask], loss=loss,
                     solver_converged=converged, rank=rank, n_free=p,
                     at_bounds=bound_limited(layout, u, cov, at_bounds),
-                    wavelengths=fd.wavelengths)
+                    wavelengths=fd.wavelengths,
+                    undetermined=[lab for lab, v in zip(layout.labels, np.diag(cov),
+                                                        strict=True) if not np.isfinite(v)])
     converged = converged and diag.ok
     message += "".join(f"; {line}" for line in diag.problems)
     return FitResult(

@@ -37,9 +37,10 @@ __all__ = ["release_bands", "band_axis", "AXIS_POINTS", "CHUNK_VALUES"]
 #: grid points of one non-linear per-band parameter (alone: AXIS_POINTS[0]; two of
 #: them: AXIS_POINTS[1] each, a product grid)
 AXIS_POINTS = (48, 20)
-#: the grid of a parameter without a finite upper bound ends at this factor of its
-#: start (or of 1 when the start is 0)
-SPAN = 20.0
+#: the grid of a parameter spans [start / SPAN[0], start * SPAN[1]] within its bounds
+#: (start: the largest of its values, 1 when they are 0): a conductor's default eta
+#: 0.958 gives 0.032-4.8, its k 6.69 gives 0.22-33 (and k = 0)
+SPAN = (30.0, 5.0)
 #: model values (samples x bands x grid points) evaluated at once by the search
 CHUNK_VALUES = 1_000_000
 
@@ -47,17 +48,17 @@ CHUNK_VALUES = 1_000_000
 def band_axis(e: Entry, value, n: int) -> np.ndarray:
     """Grid values of one per-band, non-linear parameter, strictly inside its bounds.
 
-    Log-spaced between the lower bound (or ``value / SPAN`` when it is not positive)
-    and the upper bound (or ``SPAN`` x the largest start value); with a lower bound
-    of 0 (a conductor's ``k``: no absorption) that bound is a grid point too.
+    Log-spaced over [s / SPAN[0], s * SPAN[1]] (s: the largest start value) cut to
+    the bounds; with a lower bound of 0 (a conductor's ``k``: no absorption) that
+    bound is a grid point too.
     """
     t = e.transform
     v = np.asarray(value, dtype=float)
     s = float(np.max(np.abs(v))) if v.size and np.max(np.abs(v)) > 0 else 1.0
-    lo = t.lo if np.isfinite(t.lo) and t.lo > 0 else s / SPAN
-    hi = t.hi if np.isfinite(t.hi) else SPAN * s
-    if hi <= lo:
-        hi = lo * SPAN
+    lo = max(t.lo, s / SPAN[0]) if np.isfinite(t.lo) else s / SPAN[0]
+    hi = min(t.hi, s * SPAN[1])
+    if not hi > lo:
+        lo, hi = (t.lo, t.hi) if np.isfinite(t.hi - t.lo) and t.lo > 0 else (s / SPAN[0], s)
     g = np.geomspace(lo, hi, n - int(np.isfinite(t.lo) and t.lo == 0))
     if np.isfinite(t.lo) and t.lo == 0:
         g = np.concatenate([[0.0], g])
