@@ -21,6 +21,13 @@ KD, ALPHA, PA, PB = 0, 1, 2, 3  # the roles of the parameters
 #: (100 x tighter than brdf.fit.fit's default scipy tolerances of 1e-10)
 FTOL = 1e-12
 XTOL = 1e-12
+#: ... or, over the last CREEP_WINDOW iterations, the cost fell by less than
+#: CREEP_FTOL relative an iteration on average: the loop is creeping along directions
+#: the data hardly determine (a lobe narrower than the sampling of svbrdf-spots.h5:
+#: 10 525 iterations from cost 174.370 to 174.365, 5e-9 relative an iteration, where
+#: a converging Levenberg-Marquardt loop gains orders of magnitude within a few)
+CREEP_WINDOW = 10
+CREEP_FTOL = 1e-8
 _K = constants(np.float64)  # a global array: numba freezes it into the kernels
 
 
@@ -215,11 +222,13 @@ def _lm(u, max_it, wi, wo, y, w, meta, ri, rf, fixed, work):
     evaluations).
 
     status: 2 the cost changed by < FTOL relative, 3 the step was < XTOL of |u|,
-    1 the scaled gradient vanished, 0 the iteration budget ran out.
+    1 the scaled gradient vanished, 4 the cost fell by < CREEP_FTOL relative an
+    iteration over the last CREEP_WINDOW ones, 0 the iteration budget ran out.
     """
     A, A2, M, L, g, g2, step, un, D2, th, dth, cols, fr = work
     p = u.shape[0]
     cost = _accumulate(u, wi, wo, y, w, meta, ri, rf, fixed, True, A, g, th, dth, cols, fr)
+    window = np.full(CREEP_WINDOW, np.inf)  # the costs of the last iterations (a ring)
     n_acc = 1
     lam = 1e-3
     for i in range(p):
@@ -273,10 +282,15 @@ def _lm(u, max_it, wi, wo, y, w, meta, ri, rf, fixed, work):
             g[i] = g2[i]
             for k in range(p):
                 A[i, k] = A2[i, k]
+        old = window[it % CREEP_WINDOW]  # the cost CREEP_WINDOW iterations ago
+        window[it % CREEP_WINDOW] = cost
         cost = new
         lam = max(lam * 0.25, 1e-15)
         if drop <= FTOL * cost:
             status = 2
+            break
+        if old - cost <= CREEP_WINDOW * CREEP_FTOL * cost:
+            status = 4
             break
         if math.sqrt(sn) <= XTOL * (XTOL + math.sqrt(un_)):
             status = 3

@@ -39,6 +39,7 @@ JAC_METHODS = ("auto", "analytic", "2-point", "3-point")
 SOLVERS = ("auto", "compiled", "scipy")
 SPARSE_ABOVE = 4_000_000  # Jacobian entries (32 MB dense) beyond which it is sparse
 SPARSE_BANDS = 6  # per-band fits with at least this many bands use the sparse Jacobian
+FALLBACK_SPARSE = 200_000  # Jacobian entries from which the compiled path's fallback is sparse
 #: rounds of band-by-band search + joint refinement of a per-band fit (brdf.fit.perband)
 RELEASE_ROUNDS = 3
 #: ... and another round only when the refinement moved a shared (free) variable by more
@@ -305,7 +306,10 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
             # the relative loss) or stopped on a bound (a 0.0024-wide Beckmann lobe of the
             # MERL set: albedo 0 in two bands, the truth 0.05): the scipy path runs too, from
             # its own starts, and the lower cost wins, so "converged" keeps its meaning
-            obj.use_sparse = sparse_choice
+            # sparse (LSMR) steps pay on large problems (16 bands x 400 samples x 49
+            # parameters: 48 s of dense SVDs under load); on small ones exact dense steps
+            # are faster (31 bands x 15 samples x 94 parameters: 110 s sparse)
+            obj.use_sparse = sparse_choice and fd.n_values * layout.n_free > FALLBACK_SPARSE
             other = _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev,
                                     grid_per_decade, seed)
             obj.use_sparse = False
@@ -333,7 +337,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
 _STATUS = {0: "The maximum number of iterations is exceeded.",
            1: "The scaled gradient vanished.",
            2: "The cost changed by less than 1e-12 relative.",
-           3: "The step was below 1e-12 of |x|."}
+           3: "The step was below 1e-12 of |x|.",
+           4: "The cost fell by less than 1e-8 relative an iteration over the last 10."}
 
 
 def _optimise_compiled(plan, fd, loss, n_starts, max_nfev) -> dict:
