@@ -310,10 +310,13 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
             # parameters: 48 s of dense SVDs under load); on small ones exact dense steps
             # are faster (31 bands x 15 samples x 94 parameters: 110 s sparse)
             obj.use_sparse = sparse_choice and fd.n_values * layout.n_free > FALLBACK_SPARSE
-            other = _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev,
-                                    grid_per_decade, seed)
+            try:
+                other = _optimise_scipy(obj, init, n_starts, jac, ftol, xtol, gtol, max_nfev,
+                                        grid_per_decade, seed)
+            except BRDFValueError:  # trf stepped to NaN parameters (exact steps on a
+                other = None  # rank-deficient problem, svbrdf-spots): the compiled run stands
             obj.use_sparse = False
-            if _cost(obj, other["u"]) <= _cost(obj, run["u"]):
+            if other is not None and _cost(obj, other["u"]) <= _cost(obj, run["u"]):
                 plan = None  # reported as the scipy path
                 run = {**other, "released": 0}
     else:

@@ -148,3 +148,26 @@ def test_rank_deficient_message_names_the_undetermined_parameters():
     assert "not determined by the data: " in res.message
     assert "ggx." in res.message.split("not determined by the data: ")[1]
     assert name_labels(["a", "b[1nm]", "b[2nm]"]) == "a, b[1nm, 2nm]"
+
+
+@pytest.mark.slow
+def test_svbrdf_spots_texel_gets_an_honest_verdict_not_a_crash():
+    # the shipped sample is Lambertian (its provenance: model lambert, an albedo map) and
+    # samples nothing within 7.5 deg of a mirror direction: a per-band conductor lobe is
+    # not determined.  The scipy fallback of this texel used to step to NaN and raise.
+    from pathlib import Path
+
+    from brdf import measure
+
+    path = Path(__file__).resolve().parents[2] / "datasets/generated/samples/svbrdf-spots.h5"
+    d = measure.open(path)
+    sel = np.all(d.positions == [0.0, 1.0], axis=1)
+    data = {"wi": d.wi[sel], "wo": d.wo[sel], "values": d.values[sel], "sigma": d.sigma[sel],
+            "wavelengths": d.wavelengths}
+    res = fit.fit("lambert+ggx:fresnel=conductor", data, measure_eval=False)
+    assert not res.converged
+    assert "rank_deficient" in res.fit_status and "unresolved_lobe" in res.fit_status
+    assert "not determined by the data: ggx." in res.message
+    lam = fit.fit("lambert", data, measure_eval=False)
+    # 63 more parameters buy a chi^2 drop (2 x cost) of about their number: noise
+    assert 2 * (lam.metrics["cost"] - res.metrics["cost"]) < 2 * 63
