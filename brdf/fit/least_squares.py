@@ -301,7 +301,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
         run = _optimise_compiled(plan, fd, loss, n_starts, max_nfev)
         run = _release(obj, plan, fd, loss, run, central=False, ftol=ftol, xtol=xtol,
                        gtol=gtol)
-        if solver == "auto" and (run["status"] == 0 or _at_bounds(layout, run["u"])):
+        if (solver == "auto" and (run["status"] == 0 or _at_bounds(layout, run["u"]))
+                and _full_rank(obj, run["u"])):
             # the compiled loop ran out of iterations (a lobe on alpha's lower bound under
             # the relative loss) or stopped on a bound (a 0.0024-wide Beckmann lobe of the
             # MERL set: albedo 0 in two bands, the truth 0.05): the scipy path runs too, from
@@ -342,6 +343,24 @@ _STATUS = {0: "The maximum number of iterations is exceeded.",
            2: "The cost changed by less than 1e-12 relative.",
            3: "The step was below 1e-12 of |x|.",
            4: "The cost fell by less than 1e-8 relative an iteration over the last 10."}
+
+
+def _full_rank(obj, u: np.ndarray) -> bool:
+    """The data determine every free parameter at ``u`` (the Jacobian's numerical rank).
+
+    The scipy fallback is skipped where they do not: trf then creeps along the
+    undetermined directions to its budget (svbrdf-spots, a per-band conductor on a
+    Lambertian texel: ~9500 evaluations, 436 s) and ends no lower; the compiled result
+    stands and its diagnosis says ``rank_deficient``, naming the parameters.
+    """
+    # in the natural parameters: a parameter on a bound (where the bounded map is flat,
+    # the MERL case the fallback exists for) is still determined by the data
+    d = obj.layout.derivative(u)
+    jac = obj.jacobian(u, central=True)
+    jac = np.asarray(jac.todense() if hasattr(jac, "todense") else jac)
+    jac = jac / np.where(d != 0.0, d, 1.0)
+    s = np.linalg.svd(jac, compute_uv=False)
+    return bool(s.size) and int(np.sum(s > 1e-12 * s[0])) == obj.layout.n_free
 
 
 def _optimise_compiled(plan, fd, loss, n_starts, max_nfev) -> dict:

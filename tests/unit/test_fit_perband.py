@@ -13,7 +13,7 @@ from brdf.fit.data import as_fit_data
 from brdf.fit.diagnose import name_labels
 from brdf.fit.layout import Layout
 from brdf.fit.objective import Objective
-from brdf.fit.synthetic import lobe_plan, noisy
+from brdf.measure.truth import lobe_plan, noisy
 
 WL = np.linspace(400.0, 700.0, 16)
 # (n, k) at 400, 550, 700 nm, roughly gold's and aluminium's (Johnson & Christy, Rakic)
