@@ -9,6 +9,13 @@ import the kernels at all (``RuntimeError: cannot cache function``), so
 :func:`configure_cache` points ``NUMBA_CACHE_DIR`` at a folder in the temporary
 directory instead.  A ``NUMBA_CACHE_DIR`` set by the user is always kept.
 
+numba checks a cached kernel against its own source file only: a kernel that calls
+or inlines a kernel of another module (``brdf.fit.compiled`` inlines ``brdf.fit._lm``)
+keeps running the old callee after that module changes.  Where the cache lies beside
+the source (a working tree), :func:`drop_stale_kernels` therefore removes every cached
+kernel of the package when any source file that defines kernels changed since the cache
+was written (their sizes and modification times, read at import: ~5 ms).
+
 This module does not import numba (``brdf --version`` stays instant).
 """
 
@@ -19,9 +26,10 @@ import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
-__all__ = ["configure_cache", "fallback_cache_dir"]
+__all__ = ["configure_cache", "fallback_cache_dir", "drop_stale_kernels"]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
+_STAMP = "numba-sources.stamp"
 
 
 def _writable(path: Path) -> bool:
@@ -64,11 +72,64 @@ def fallback_cache_dir(
     return os.path.join(tempfile.gettempdir(), f"brdf-toolkit-numba-{uid}")
 
 
+def _kernel_sources(roots: list[Path]) -> str:
+    """One line per source file that defines numba kernels: path, size, mtime (ns)."""
+    lines = []
+    for root in roots:
+        for py in sorted(root.rglob("*.py")):
+            try:
+                st = py.stat()
+                if b"njit" in py.read_bytes():
+                    lines.append(f"{py.relative_to(root.parent)} {st.st_size} {st.st_mtime_ns}")
+            except OSError:
+                continue
+    return "\n".join(lines)
+
+
+def drop_stale_kernels(package_dir: Path = _PACKAGE_DIR) -> int:
+    """Remove the cached kernels beside the sources of ``brdf`` and ``spectra`` when a
+    kernel-defining source changed since they were written; returns how many files.
+
+    Does nothing where the package's ``__pycache__`` is not writable (an installed
+    package: an upgrade rewrites every file, so numba's own check holds there).
+    """
+    cache = package_dir / "__pycache__"
+    if not _writable(cache):
+        return 0
+    roots = [r for r in (package_dir, package_dir.parent / "spectra") if r.is_dir()]
+    now = _kernel_sources(roots)
+    stamp = cache / _STAMP
+    try:
+        if stamp.read_text() == now:
+            return 0
+    except OSError:
+        pass
+    dropped = 0
+    for root in roots:
+        for f in [*root.rglob("__pycache__/*.nbi"), *root.rglob("__pycache__/*.nbc")]:
+            try:
+                f.unlink()
+                dropped += 1
+            except OSError:
+                continue
+    try:
+        cache.mkdir(exist_ok=True)
+        tmp = cache / f"{_STAMP}.{os.getpid()}"
+        tmp.write_text(now)
+        os.replace(tmp, stamp)
+    except OSError:
+        pass
+    return dropped
+
+
 def configure_cache() -> str | None:
     """Set ``NUMBA_CACHE_DIR`` (and numba's config when numba is already imported) to
-    :func:`fallback_cache_dir` when there is one; returns it."""
+    :func:`fallback_cache_dir` when there is one; returns it.  Where the cache lies
+    beside the source, drop its kernels if they are stale (:func:`drop_stale_kernels`)."""
     path = fallback_cache_dir()
     if path is None:
+        if not os.environ.get("NUMBA_CACHE_DIR"):
+            drop_stale_kernels()
         return None
     os.environ["NUMBA_CACHE_DIR"] = path
     numba_config = sys.modules.get("numba.core.config")

@@ -92,3 +92,35 @@ def test_a_new_process_loads_the_kernels_instead_of_compiling(tmp_path):
     assert run() == [0, 1]  # first ever run: compiled, and written to the cache
     assert any((tmp_path / "numba").rglob("*.nbi"))
     assert run() == [1, 0]  # a new process: loaded from disk, nothing compiled
+
+
+def test_stale_kernels_dropped_when_a_kernel_source_changes(tmp_path):
+    """numba checks a cached kernel against its own file only: a change in a module it
+    calls (or inlines) must drop the cache, a change elsewhere must not."""
+    import os
+
+    from brdf._jit import drop_stale_kernels
+
+    pkg = tmp_path / "brdf"
+    (pkg / "__pycache__").mkdir(parents=True)
+    (pkg / "sub" / "__pycache__").mkdir(parents=True)
+    callee = pkg / "sub" / "callee.py"
+    callee.write_text("from numba import njit\n@njit(cache=True)\ndef f(x):\n    return x\n")
+    (pkg / "plain.py").write_text("X = 1\n")
+
+    def cached():
+        for d in ("__pycache__", "sub/__pycache__"):
+            (pkg / d / "k.caller-1.py311.nbi").write_bytes(b"index")
+            (pkg / d / "k.caller-1.py311.1.nbc").write_bytes(b"code")
+
+    cached()
+    assert drop_stale_kernels(pkg) == 4  # no stamp yet: whatever is cached is unknown
+    cached()
+    assert drop_stale_kernels(pkg) == 0  # nothing changed
+    (pkg / "plain.py").write_text("X = 2  # not a kernel source\n")
+    assert drop_stale_kernels(pkg) == 0
+    callee.write_text(callee.read_text() + "# edited\n")
+    st = callee.stat()
+    os.utime(callee, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    assert drop_stale_kernels(pkg) == 4
+    assert not list(pkg.rglob("*.nb[ic]"))
