@@ -14,7 +14,7 @@ or inlines a kernel of another module (``brdf.fit.compiled`` inlines ``brdf.fit.
 keeps running the old callee after that module changes.  Where the cache lies beside
 the source (a working tree), :func:`drop_stale_kernels` therefore removes every cached
 kernel of the package when any source file that defines kernels changed since the cache
-was written (their sizes and modification times, read at import: ~5 ms).
+was written (their sizes and modification times: one ``stat`` a file at import).
 
 This module does not import numba (``brdf --version`` stays instant).
 """
@@ -72,50 +72,73 @@ def fallback_cache_dir(
     return os.path.join(tempfile.gettempdir(), f"brdf-toolkit-numba-{uid}")
 
 
-def _kernel_sources(roots: list[Path]) -> str:
-    """One line per source file that defines numba kernels: path, size, mtime (ns)."""
-    lines = []
+def _stats(roots: list[Path]) -> dict[str, str]:
+    """``{path: "size mtime_ns"}`` of every source file under ``roots``."""
+    out = {}
     for root in roots:
-        for py in sorted(root.rglob("*.py")):
+        for py in root.rglob("*.py"):
             try:
                 st = py.stat()
-                if b"njit" in py.read_bytes():
-                    lines.append(f"{py.relative_to(root.parent)} {st.st_size} {st.st_mtime_ns}")
             except OSError:
                 continue
-    return "\n".join(lines)
+            out[str(py.relative_to(root.parent))] = f"{st.st_size} {st.st_mtime_ns}"
+    return out
+
+
+def _read_stamp(stamp: Path) -> dict[str, tuple[str, bool]]:
+    try:
+        lines = stamp.read_text().splitlines()
+    except OSError:
+        return {}
+    out = {}
+    for line in lines:
+        parts = line.rsplit(" ", 3)
+        if len(parts) == 4:
+            out[parts[0]] = (f"{parts[1]} {parts[2]}", parts[3] == "1")
+    return out
 
 
 def drop_stale_kernels(package_dir: Path = _PACKAGE_DIR) -> int:
     """Remove the cached kernels beside the sources of ``brdf`` and ``spectra`` when a
     kernel-defining source changed since they were written; returns how many files.
 
-    Does nothing where the package's ``__pycache__`` is not writable (an installed
-    package: an upgrade rewrites every file, so numba's own check holds there).
+    Only changed files are read (to learn whether they define kernels); an unchanged
+    tree costs one ``stat`` a file.  Does nothing where the package's ``__pycache__`` is
+    not writable (an installed package: an upgrade rewrites every file, so numba's own
+    check holds there).
     """
     cache = package_dir / "__pycache__"
     if not _writable(cache):
         return 0
     roots = [r for r in (package_dir, package_dir.parent / "spectra") if r.is_dir()]
-    now = _kernel_sources(roots)
     stamp = cache / _STAMP
-    try:
-        if stamp.read_text() == now:
-            return 0
-    except OSError:
-        pass
+    old, now = _read_stamp(stamp), _stats(roots)
+    if old and all(old.get(k, ("",))[0] == v for k, v in now.items()) and old.keys() == now.keys():
+        return 0
+    flags, stale = {}, not old  # no stamp: whatever is cached is of unknown sources
+    for name, st in now.items():
+        if name in old and old[name][0] == st:
+            flags[name] = old[name][1]
+            continue
+        try:
+            flags[name] = b"njit" in (package_dir.parent / name).read_bytes()
+        except OSError:
+            flags[name] = False
+        stale |= flags[name] or (name in old and old[name][1])
+    stale |= any(old[name][1] for name in old.keys() - now.keys())
     dropped = 0
-    for root in roots:
-        for f in [*root.rglob("__pycache__/*.nbi"), *root.rglob("__pycache__/*.nbc")]:
-            try:
-                f.unlink()
-                dropped += 1
-            except OSError:
-                continue
+    if stale:
+        for root in roots:
+            for f in [*root.rglob("__pycache__/*.nbi"), *root.rglob("__pycache__/*.nbc")]:
+                try:
+                    f.unlink()
+                    dropped += 1
+                except OSError:
+                    continue
     try:
         cache.mkdir(exist_ok=True)
         tmp = cache / f"{_STAMP}.{os.getpid()}"
-        tmp.write_text(now)
+        tmp.write_text("".join(f"{k} {v} {int(flags[k])}\n" for k, v in sorted(now.items())))
         os.replace(tmp, stamp)
     except OSError:
         pass
