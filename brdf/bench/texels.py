@@ -217,7 +217,9 @@ def measure(quick: bool = False, progress: bool = False) -> dict:
     notes = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        _run(_subset(data, 8), folder, "warm", scheduler="synchronous")  # load the kernels
+        # the same job once untimed: every kernel variant it takes is compiled or loaded
+        # (an 8-texel warm-up missed the large-block variants: 633 texels/s on a cold cache)
+        _run(data, folder, "warm", scheduler="synchronous")
         res, wall, maps, cpu = _run(data, folder, "block", scheduler="synchronous")
         rate = n / wall
         cpu_rate = n / cpu
