@@ -57,16 +57,20 @@ def _beckmann_m(wz, s2, K):
 
 
 @njit(inline="always", **_OPTS)
-def _geometry(wix, wiy, wiz, wox, woy, woz, ax2, ay2, iax2, iay2, norm, dist, corr, K):
-    """(D G / (4 cosθi cosθo), cosθd) of one direction pair above the horizon."""
-    # renormalise wi, wo: float32 inputs have |w| - 1 ~ 1e-7, which tilts H = wi + wo
-    # (and cosθd = |H|/2) by ~1e-7/|H|, 1e-4 of f at grazing near-mirror pairs.
-    # 1/|w| = (3 - |w|²)/2 + O(ε²) for |w|² = 1 + ε: exact to 1e-12 at the 2e-6 that
-    # the input checks allow, at the cost of two flops instead of a sqrt and a divide
+def _unit_pair(wix, wiy, wiz, wox, woy, woz, K):
+    """wi, wo renormalised: float32 inputs have |w| - 1 ~ 1e-7, which tilts H = wi + wo
+    (and cosθd = |H|/2) by ~1e-7/|H|, 1e-4 of f at grazing near-mirror pairs.
+    1/|w| = (3 - |w|²)/2 + O(ε²) for |w|² = 1 + ε: exact to 1e-12 at the 2e-6 that the
+    input checks allow, at the cost of two flops instead of a sqrt and a divide."""
     ni = K[1] * (K[2] + K[3] - (wix * wix + wiy * wiy + wiz * wiz))
     no = K[1] * (K[2] + K[3] - (wox * wox + woy * woy + woz * woz))
-    wix, wiy, wiz = wix * ni, wiy * ni, wiz * ni
-    wox, woy, woz = wox * no, woy * no, woz * no
+    return wix * ni, wiy * ni, wiz * ni, wox * no, woy * no, woz * no
+
+
+@njit(inline="always", **_OPTS)
+def _geometry(wix, wiy, wiz, wox, woy, woz, ax2, ay2, iax2, iay2, norm, dist, corr, K):
+    """(D G / (4 cosθi cosθo), cosθd) of one direction pair above the horizon."""
+    wix, wiy, wiz, wox, woy, woz = _unit_pair(wix, wiy, wiz, wox, woy, woz, K)
     hx = wix + wox
     hy = wiy + woy
     hz = wiz + woz

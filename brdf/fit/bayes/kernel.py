@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ...models.kernels import _beckmann_m, _fresnel
+from ...models.kernels import _beckmann_m, _fresnel, _unit_pair
 
 __all__ = ["geometry", "loglike", "BLOCK", "N_GEO"]
 
@@ -55,11 +55,8 @@ def geometry(wi, wo, K, out):
     for p in range(wi.shape[0]):
         wix, wiy, wiz = wi[p, 0], wi[p, 1], wi[p, 2]
         wox, woy, woz = wo[p, 0], wo[p, 1], wo[p, 2]
-        # the renormalisation of brdf.models.kernels._geometry, operation for operation
-        ni = K[1] * (K[2] + K[3] - (wix * wix + wiy * wiy + wiz * wiz))
-        no = K[1] * (K[2] + K[3] - (wox * wox + woy * woy + woz * woz))
-        wix, wiy, wiz = wix * ni, wiy * ni, wiz * ni
-        wox, woy, woz = wox * no, woy * no, woz * no
+        # the renormalisation of brdf.models.kernels._geometry (the same function)
+        wix, wiy, wiz, wox, woy, woz = _unit_pair(wix, wiy, wiz, wox, woy, woz, K)
         hx = wix + wox
         hy = wiy + woy
         hz = wiz + woz
