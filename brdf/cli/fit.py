@@ -70,6 +70,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--spectral", choices=("per_band", "shared"), default="per_band",
                         help="spectral parameters per band (default) or shared by all bands")
     parser.add_argument("--nan-policy", choices=("raise", "omit"), default="raise")
+    parser.add_argument("--instrument", action="store_true",
+                        help="average the model over the dataset's declared apertures, as "
+                             "its instrument measured it (slower: the scipy path)")
     parser.add_argument("--channel", choices=("R", "G", "B"), default=None,
                         help="RGB data: fit this channel only (default: all three at once, "
                              "shared lobe shape, per-channel albedo and Fresnel)")
@@ -130,6 +133,8 @@ def run(args: argparse.Namespace) -> int:
     options = dict(loss=args.loss, fixed=_pairs(args.fix, "--fix") or None,
                    initial=_pairs(args.init, "--init") or None, spectral=args.spectral,
                    nan_policy=args.nan_policy)
+    if args.instrument:
+        options["instrument"] = True
     many = args.all or len(names) > 1
     if many or args.plot:
         comp = fitmod.compare(names, _data(args), progress=not args.quiet and not args.json,

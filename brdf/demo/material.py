@@ -109,7 +109,7 @@ def step_estimate(ctx, max_steps: int = 5000) -> dict:
     the discrepancy term: the 16 albedos and Schlick's f0 enter f_r linearly and are
     integrated out exactly, then drawn from their Gaussian conditional for every
     stored draw (:mod:`brdf.fit.bayes.marginal`).  The instrument's apertures are in
-    the forward model (:mod:`brdf.fit.bayes.forward`); the discrepancy term absorbs
+    the forward model (:mod:`brdf.fit.forward`); the discrepancy term absorbs
     the candidate's remaining model error (Schlick for the exact dielectric factor),
     so the credible intervals are honest about it.
     """

@@ -153,6 +153,7 @@ def fit(
     sparse: bool | None = None,
     seed: int = 0,
     solver: str = "auto",
+    instrument: bool = False,
 ) -> FitResult:
     """Fit a model (or a sum of lobes) to a measurement dataset, table or file.
 
@@ -213,6 +214,9 @@ def fit(
         isotropic ggx / beckmann and lambert + one of them; ``wls``, ``l2``,
         ``cosine``, ``relative``; ``init="auto"``; an analytic ``jac``), else scipy's
         ``trf``; ``"compiled"`` requires it; ``"scipy"`` never uses it.
+    instrument : bool
+        Average the model over the dataset's declared apertures as the instrument
+        measured it (:func:`_instrument_forward`); the scipy path.  Default False.
 
     Returns
     -------
@@ -252,17 +256,20 @@ def fit(
                     init=init, n_starts=n_starts, nan_policy=nan_policy,
                     absolute_sigma=absolute_sigma, jac=jac, ftol=ftol, xtol=xtol, gtol=gtol,
                     max_nfev=max_nfev, grid_per_decade=grid_per_decade,
-                    measure_eval=measure_eval, sparse=sparse, seed=seed, solver=solver)
+                    measure_eval=measure_eval, sparse=sparse, seed=seed, solver=solver,
+                    instrument=instrument)
 
 
 def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, nan_policy,
          absolute_sigma, jac, ftol, xtol, gtol, max_nfev, grid_per_decade, measure_eval,
-         sparse, seed, solver) -> FitResult:
+         sparse, seed, solver, instrument) -> FitResult:
     model = resolve_model(model_or_name)
     loss = check_loss(loss, fd)
     layout = Layout(model, fd.wavelengths, fixed=fixed, spectral=spectral, initial=initial,
                     band_labels=fd.channels)
     obj = Objective(layout, fd, loss)
+    if instrument:
+        obj.forward = _instrument_forward(fd)
     # per-band problems: a dense (M, P) Jacobian costs M * P * 8 bytes and an SVD per
     # iteration; the sparse form holds ~M entries per parameter *name* and scipy's trf
     # solves its trust-region steps with LSMR.  Measured on a 526 x 16-band campaign:
@@ -280,7 +287,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
     if absolute_sigma is None:
         absolute_sigma = loss == "wls"
     plan = None
-    if solver in ("auto", "compiled") and init == "auto" and jac in ("auto", "analytic"):
+    if (solver in ("auto", "compiled") and init == "auto" and jac in ("auto", "analytic")
+            and obj.forward is None):
         plan = compiled.plan(layout, loss, per_decade=grid_per_decade)
     if solver == "compiled" and plan is None:
         raise BRDFValueError(
@@ -335,7 +343,8 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
                        "max_nfev": run["budget"], "seed": seed,
                        "sparse_jacobian": obj.use_sparse and plan is None,
                        "analytic_jacobian": obj.use_analytic or plan is not None,
-                       "solver": "compiled" if plan is not None else "scipy"})
+                       "solver": "compiled" if plan is not None else "scipy",
+                       "instrument": None if obj.forward is None else obj.forward.description})
 
 
 _STATUS = {0: "The maximum number of iterations is exceeded.",
@@ -343,6 +352,25 @@ _STATUS = {0: "The maximum number of iterations is exceeded.",
            2: "The cost changed by less than 1e-12 relative.",
            3: "The step was below 1e-12 of |x|.",
            4: "The cost fell by less than 1e-8 relative an iteration over the last 10."}
+
+
+def _instrument_forward(fd):
+    """The dataset's declared instrument as the fit's forward model (``instrument=True``).
+
+    The model is averaged over the source and detector apertures with the simulator's own
+    rule (:func:`brdf.fit.forward.from_data`, ``rule="full"``), as :func:`brdf.fit.sample`
+    does: the finite apertures no longer bias the fitted lobe (the demo's alpha: 2.5 % low
+    without).  It costs the points per sample in model evaluations (64 for the default
+    8 x 8 cones) and the scipy path (the compiled solver evaluates ideal points only).
+    """
+    from .forward import from_data
+
+    fwd = from_data(fd, rule="full")
+    if fwd is None:
+        raise BRDFValueError(
+            "instrument=True (--instrument) needs a dataset that declares its instrument (a "
+            "synthetic goniometer dataset's provenance does); these data declare none")
+    return fwd
 
 
 def _full_rank(obj, u: np.ndarray) -> bool:

@@ -64,6 +64,9 @@ class Objective:
         self.use_analytic = self.analytic_available
         self._drdf = residual_derivative(loss, data)
         self._rows = np.arange(self._band_of_residual.size)
+        #: the instrument's forward model (:class:`brdf.fit.forward.InstrumentForward`):
+        #: the model is averaged over the apertures as the instrument measured it
+        self.forward = None
         for e in layout.entries:
             cols = np.arange(e.start, e.start + e.size)
             if e.name in layout.band_names:
@@ -80,7 +83,10 @@ class Objective:
     def eval_model(self, model, values=None) -> np.ndarray:
         d = self.data
         t0 = time.perf_counter()
-        f = np.asarray(model.eval(d.wi, d.wo, wavelength=d.wavelengths), dtype=float)
+        if self.forward is not None:  # per-band parameters are the band's: no band averaging
+            f = self.forward.values(model, d.wavelengths, bands=not self.layout.band_names)
+        else:
+            f = np.asarray(model.eval(d.wi, d.wo, wavelength=d.wavelengths), dtype=float)
         self.eval_seconds += time.perf_counter() - t0
         self.n_evals += 1
         if f.shape != d.values.shape:
@@ -104,7 +110,17 @@ class Objective:
         d = self.data
         model = with_values(self.layout.model, values)
         t0 = time.perf_counter()
-        got = value_and_derivatives(model, d.wi, d.wo, d.wavelengths)
+        fwd = self.forward
+        if fwd is None:
+            got = value_and_derivatives(model, d.wi, d.wo, d.wavelengths)
+        elif fwd.band_matrix is not None and d.wavelengths is not None \
+                and not self.layout.band_names:
+            got = None  # averaged over the instrument's bands too: differences
+        else:  # the average over the apertures is linear: average f and its derivatives
+            up = fwd.up
+            got = value_and_derivatives(model, fwd.wi[up], fwd.wo[up], d.wavelengths)
+            if got is not None:
+                got = (fwd.average(got[0]), {k: fwd.average(v) for k, v in got[1].items()})
         self.eval_seconds += time.perf_counter() - t0
         if got is None or got[0].shape != d.values.shape:
             return None

@@ -12,7 +12,7 @@ import brdf.models as M
 from brdf.errors import BRDFTypeError, BRDFWarning
 from brdf.fit import sample
 from brdf.fit.bayes import fresnel_rg
-from brdf.fit.bayes.forward import from_data, instrument_values
+from brdf.fit.forward import from_data, instrument_values
 from brdf.fit.bayes.likelihood import LogPosterior
 from brdf.fit.bayes.options import SamplerOptions
 from brdf.fit.bayes.priors import resolve_priors

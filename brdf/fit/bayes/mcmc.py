@@ -42,10 +42,10 @@ from ..._checks import describe
 from ..._threads import numba_threads
 from ...errors import BRDFValueError
 from ..data import FitData, as_fit_data
+from ..forward import from_data
 from ..least_squares import _auto_threads, fit
 from . import diagnostics
 from .chains import BufferedHDFBackend, run_group
-from .forward import from_data
 from .likelihood import LogPosterior
 from .options import (
     ConvergenceOptions,

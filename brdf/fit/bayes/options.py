@@ -48,7 +48,7 @@ class LikelihoodOptions:
         (``True``/``"auto"`` where declared, ``False`` never, or an
         :class:`~brdf.measure.Instrument`).
     instrument_rule : ``"auto"`` (the separable rule where it agrees with the
-        full one to 1 % of sigma, :mod:`brdf.fit.bayes.forward`), ``"full"`` or
+        full one to 1 % of sigma, :mod:`brdf.fit.forward`), ``"full"`` or
         ``"separable"``.
     """
 

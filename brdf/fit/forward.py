@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import BRDFValueError
+from ..errors import BRDFValueError
 
 __all__ = ["InstrumentForward", "from_data", "instrument_values"]
 
@@ -85,24 +85,34 @@ class InstrumentForward:
         return InstrumentForward(self.wi[take], self.wo[take], self.weight[take], seg,
                                  self.nodes, self.band_matrix, self.description)
 
+    @property
+    def up(self) -> np.ndarray:
+        """The points above the horizon (weight != 0): where a model is evaluated."""
+        return self.weight != 0
+
+    def average(self, f_up: np.ndarray) -> np.ndarray:
+        """Per-sample weighted sums of values at the :attr:`up` points: (N, ...)."""
+        f_up = np.asarray(f_up, float)
+        full = np.zeros((self.wi.shape[0],) + f_up.shape[1:])
+        full[self.up] = f_up
+        acc = np.add.reduceat(full * self.weight[(slice(None),) + (None,) * (f_up.ndim - 1)],
+                              self.seg[:-1], axis=0)
+        acc[np.diff(self.seg) == 0] = 0.0
+        return acc
+
     def values(self, model, wavelengths=None, *, bands: bool = True) -> np.ndarray:
         """The model as measured: (N,) broadband or (N, L) at ``wavelengths``."""
         use_bands = bands and self.band_matrix is not None and wavelengths is not None
         wl = self.nodes if use_bands else wavelengths
-        up = self.weight != 0
-        f = np.asarray(model.eval(self.wi[up], self.wo[up], wavelength=wl), float)
-        full = np.zeros((self.wi.shape[0],) + f.shape[1:])
-        full[up] = f
-        acc = np.add.reduceat(full * self.weight[(slice(None),) + (None,) * (f.ndim - 1)],
-                              self.seg[:-1], axis=0)
-        acc[np.diff(self.seg) == 0] = 0.0
+        up = self.up
+        acc = self.average(model.eval(self.wi[up], self.wo[up], wavelength=wl))
         if use_bands and acc.ndim == 2:
             acc = acc @ self.band_matrix
         return acc
 
 
 def _instrument_of(record: dict):
-    from ...measure.instrument import Instrument
+    from ..measure.instrument import Instrument
 
     keys = ("source_half_angle", "detector_half_angle", "aperture_rings", "aperture_azimuths",
             "aperture_random", "band_shape")
@@ -193,11 +203,11 @@ def from_data(fd, instrument=None, rule: str = "full") -> InstrumentForward | No
 def instrument_values(model, data, instrument=None) -> np.ndarray:
     """A model's values at a dataset's samples as its instrument measured them.
 
-    For least squares: ``brdf.fit.bayes.forward.instrument_values(model, data)``
+    For least squares: ``brdf.fit.forward.instrument_values(model, data)``
     replaces ``model.eval(data.wi, data.wo, wavelength=data.wavelengths)`` in a
     residual.  Without a declared instrument it is that plain evaluation.
     """
-    from ..data import as_fit_data
+    from .data import as_fit_data
 
     fd = as_fit_data(data)
     fwd = from_data(fd, instrument)
