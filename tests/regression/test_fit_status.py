@@ -19,8 +19,8 @@ from brdf import measure, models
 from brdf.cli import main
 from brdf.fit import fit
 from brdf.fit.diagnose import lobe_hwhm
-from brdf.measure.truth import lobe_plan, noisy
 from brdf.measure.specs import plan_from_spec
+from brdf.measure.truth import lobe_plan, noisy
 
 
 def _grid_data(exponent, seed=1):

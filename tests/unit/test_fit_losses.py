@@ -12,8 +12,8 @@ from brdf.errors import BRDFValueError
 from brdf.fit import fit
 from brdf.fit.data import as_fit_data
 from brdf.fit.losses import LOSSES, check_loss, metrics, residuals
-from brdf.measure.truth import lobe_plan, noisy
 from brdf.fit.uncertainty import information_criteria
+from brdf.measure.truth import lobe_plan, noisy
 from tests.conftest import random_hemisphere
 
 

@@ -12,11 +12,11 @@ import brdf.models as M
 from brdf.errors import BRDFTypeError, BRDFWarning
 from brdf.fit import sample
 from brdf.fit.bayes import fresnel_rg
-from brdf.fit.forward import from_data, instrument_values
 from brdf.fit.bayes.likelihood import LogPosterior
 from brdf.fit.bayes.options import SamplerOptions
 from brdf.fit.bayes.priors import resolve_priors
 from brdf.fit.data import as_fit_data
+from brdf.fit.forward import from_data, instrument_values
 from brdf.fit.layout import Layout
 from tests.conftest import random_hemisphere
 
