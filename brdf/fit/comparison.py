@@ -130,10 +130,15 @@ class Comparison:
         reads back with :func:`brdf.fit.load_result` ``(path, name)``).
         """
         path = Path(path)
-        if path.suffix.lower() == ".json":
+        suffix = path.suffix.lower()
+        if suffix == ".json":
             with atomic_path(path) as tmp:
                 tmp.write_text(self.to_json(indent=1))
             return path
+        if suffix not in (".h5", ".hdf5"):
+            raise BRDFValueError(
+                f"path must end in .json (the comparison) or .h5/.hdf5 (its fits); "
+                f"got {path.name!r}")
         ok = [res for res in self.results if res is not None]
         if not ok:
             raise BRDFValueError(f"no successful fit to save in {str(path)!r}")

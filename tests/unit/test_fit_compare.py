@@ -75,6 +75,8 @@ def test_outputs(comparison, tmp_path):
     best = comparison.results[1]
     assert back.labels == best.labels
     np.testing.assert_array_equal(back.theta, best.theta)
+    with pytest.raises(BRDFValueError, match=r"\.json .* \.h5"):
+        comparison.save(tmp_path / "fits.txt")
 
 
 def test_failed_fit_is_recorded_not_raised():
