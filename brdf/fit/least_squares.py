@@ -30,7 +30,7 @@ from .losses import check_loss, metrics
 from .objective import Objective
 from .perband import release_bands
 from .result import FitResult
-from .uncertainty import correlation, covariance, information_criteria
+from .uncertainty import correlation, covariance, information_criteria, numerical_rank
 
 __all__ = ["fit", "resolve_model", "time_eval"]
 
@@ -386,9 +386,7 @@ def _full_rank(obj, u: np.ndarray) -> bool:
     d = obj.layout.derivative(u)
     jac = obj.jacobian(u, central=True)
     jac = np.asarray(jac.todense() if hasattr(jac, "todense") else jac)
-    jac = jac / np.where(d != 0.0, d, 1.0)
-    s = np.linalg.svd(jac, compute_uv=False)
-    return bool(s.size) and int(np.sum(s > 1e-12 * s[0])) == obj.layout.n_free
+    return numerical_rank(jac / np.where(d != 0.0, d, 1.0)) == obj.layout.n_free
 
 
 def _optimise_compiled(plan, fd, loss, n_starts, max_nfev) -> dict:

@@ -28,6 +28,26 @@ import numpy as np
 __all__ = ["covariance", "correlation", "information_criteria"]
 
 
+def _spectrum(jac) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Singular values (descending), right singular vectors and the mask of those above
+    the numerical-rank cut-off of a dense or sparse Jacobian."""
+    if hasattr(jac, "tocsr"):  # sparse: eigen-decomposition of the p x p normal matrix
+        jtj = np.asarray((jac.T @ jac).todense())
+        w, v = np.linalg.eigh(jtj)
+        order = np.argsort(w)[::-1]
+        s, vt = np.sqrt(np.maximum(w[order], 0.0)), v[:, order].T
+    else:
+        _, s, vt = np.linalg.svd(jac, full_matrices=False)
+    # (the normal-matrix route squares the condition number: a looser cut-off there)
+    cut = 1e-8 if hasattr(jac, "tocsr") else 1e-12
+    return s, vt, s > cut * (s[0] if s.size else 0.0)
+
+
+def numerical_rank(jac) -> int:
+    """The numerical rank of a dense or sparse Jacobian (the rule of :func:`covariance`)."""
+    return int(_spectrum(jac)[2].sum())
+
+
 def covariance(jac_u: np.ndarray, dtheta_du: np.ndarray, residuals: np.ndarray,
                *, absolute_sigma: bool) -> tuple[np.ndarray, int]:
     """Covariance of the natural parameters and the numerical rank of ``jac_u``.
@@ -50,16 +70,7 @@ def covariance(jac_u: np.ndarray, dtheta_du: np.ndarray, residuals: np.ndarray,
     rank : int
     """
     m, p = jac_u.shape
-    if hasattr(jac_u, "tocsr"):  # sparse: eigen-decomposition of the p x p normal matrix
-        jtj = np.asarray((jac_u.T @ jac_u).todense())
-        w, v = np.linalg.eigh(jtj)
-        order = np.argsort(w)[::-1]
-        s, vt = np.sqrt(np.maximum(w[order], 0.0)), v[:, order].T
-    else:
-        _, s, vt = np.linalg.svd(jac_u, full_matrices=False)
-    # (the normal-matrix route squares the condition number: a looser cut-off there)
-    cut = 1e-8 if hasattr(jac_u, "tocsr") else 1e-12
-    keep = s > cut * (s[0] if s.size else 0.0)
+    s, vt, keep = _spectrum(jac_u)
     rank = int(keep.sum())
     cov_u = (vt[keep].T / s[keep] ** 2) @ vt[keep]
     if not absolute_sigma:
