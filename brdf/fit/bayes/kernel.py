@@ -119,19 +119,9 @@ def _beckmann_g(gp, a2, ia2, norm, corr, K, g):
 
 @njit(inline="always", **_OPTS)
 def _conductor(c, p1, p2, K, wt, g, s_b):
-    """s_b += wt g F_conductor(c) for every walker: :func:`_fresnel` kind 3, inlined flat."""
-    c2 = c * c
-    s2 = K[2] - c2
-    s4 = s2 * s2
+    """s_b += wt g F_conductor(c) for every walker (:func:`_fresnel` kind 3)."""
     for w in range(g.shape[0]):
-        t1 = p1[w] - s2
-        a2pb2 = math.sqrt(t1 * t1 + p2[w])
-        a = math.sqrt(max(K[1] * (a2pb2 + t1), K[0]))
-        term1 = a2pb2 + c2
-        term2 = K[3] * c * a
-        term3 = a2pb2 * c2 + s4
-        term4 = term2 * s2
-        s_b[w] += wt * g[w] * ((term1 - term2) * term3 / ((term1 + term2) * (term3 + term4)))
+        s_b[w] += wt * g[w] * _fresnel(3, c, p1[w], p2[w], K)
 
 
 @njit(inline="always", **_OPTS)
