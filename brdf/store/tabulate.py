@@ -10,8 +10,8 @@ from tqdm.auto import tqdm
 
 from .._checks import describe
 from ..errors import BRDFTypeError, BRDFValueError
-from ..geometry import above_horizon
 from .axes import Axis, coords_to_directions
+from .horizon import edge_points, edge_values, fill_divergent
 from .table import Table, check_axes
 
 __all__ = ["from_function", "grid_coords"]
@@ -53,9 +53,16 @@ def from_function(
         Vectorised: ``wi``, ``wo`` are unit vectors (N, 3); ``wavelength``,
         ``x``, ``y`` are arrays (N,) (nm, axis units) or None when the axes
         have no such axis.  Returns an array (N,).  For the isotropic sets the
-        representative directions have φi = 0 (resp. φh = 0).  Grid points
-        whose wi or wo is at or below the horizon (cos θ <= ``geometry.HORIZON_COS``,
-        so a polar node at π/2) hold 0 whatever ``f`` returns there.
+        representative directions have φi = 0 (resp. φh = 0).  A grid point
+        whose wi or wo is at the horizon (a polar node at π/2: |cos θ| <=
+        ``geometry.HORIZON_COS``) holds the limit of ``f`` as that direction rises
+        to the horizon from above (``f`` is called there at elevations 1.5e-8,
+        3e-8, 6e-8 rad instead; where it has no finite limit, the node holds the
+        linear extrapolation from the two nodes before it on a polar axis); one
+        strictly below the horizon (half/difference grids) holds the reflection of
+        ``f`` across it, so interpolation next to the horizon keeps its accuracy.
+        Queries at or below the horizon still read 0 (:meth:`Table.eval`).  See
+        :mod:`brdf.store.horizon`.
     axes : sequence of Axis
         As for :class:`Table` (wavelength last).
     quantity, provenance, symmetry
@@ -78,7 +85,9 @@ def from_function(
     BRDFTypeError
         ``f`` not callable, or it returns something non-numeric.
     BRDFValueError
-        ``f`` returns the wrong shape or NaN/Inf (naming the first bad grid point).
+        ``f`` returns the wrong shape or NaN/Inf above the horizon, NaN approaching
+        it (naming the first bad grid point), or has no finite limit at a horizon
+        node with no node before it to extrapolate from.
 
     Examples
     --------
@@ -104,6 +113,7 @@ def from_function(
     nblocks = -(-total // block_size)
     show = nblocks > 16 if progress is None else bool(progress)
     names = tuple(a.name for a in axes)
+    divergent = False
     with tqdm(total=total, disable=not show, desc="tabulate", unit="pt") as bar:
         for start in range(0, total, block_size):
             stop = min(total, start + block_size)
@@ -124,18 +134,34 @@ def from_function(
                 raise BRDFValueError(
                     f"f must return shape (N,) = ({stop - start},) for N queries; got {r.shape}"
                 )
-            # the horizon rule: nodes at or below it (θ = π/2 included) hold 0
-            above = above_horizon(wi[:, 2]) & above_horizon(wo[:, 2])
-            r = np.where(above, r, 0.0)
             bad = ~np.isfinite(r)
+            edge = edge_points(wi, wo)
+            bad &= ~edge
             if bad.any():
                 j = int(np.argmax(bad))
                 point = {k: float(v[j]) for k, v in c.items()}
                 raise BRDFValueError(
                     f"f returned {float(r[j])!r} (not finite) at grid point {point}"
                 )
+            if edge.any():  # the horizon rule of nodes: limits and ghosts (store.horizon)
+                e = np.flatnonzero(edge)
+                r = np.array(r)  # f's own array may be read-only or reused
+                r[e] = edge_values(
+                    f,
+                    wi[e],
+                    wo[e],
+                    [None if v is None else v[e] for v in extra],
+                    lambda j, e=e, c=c: {k: float(v[e[j]]) for k, v in c.items()},
+                )
+                divergent = divergent or bool(np.isnan(r[e]).any())
             flat[start:stop] = r
             bar.update(stop - start)
+    if divergent:
+        fill_divergent(
+            out,
+            axes,
+            lambda idx: {a.name: float(a.values[i]) for a, i in zip(axes, idx, strict=True)},
+        )
     prov = dict(provenance or {})
     prov.setdefault("source", f"from_function({_describe_function(f)})")
     return Table(axes, out, quantity, prov, sym)

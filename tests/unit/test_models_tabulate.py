@@ -36,7 +36,23 @@ def test_tabulate_grey_half_diff():
     t = m.tabulate(axes)
     h, d, p = np.meshgrid(*[a.values for a in axes], indexing="ij")
     wi, wo = half_diff_to_directions(h.ravel(), 0.0, d.ravel(), p.ravel())
-    np.testing.assert_allclose(t.values.ravel(), m.eval(wi, wo), rtol=1e-13)
+    v = t.values.ravel()
+    above = (wi[:, 2] > 1e-15) & (wo[:, 2] > 1e-15)
+    np.testing.assert_allclose(v[above], m.eval(wi[above], wo[above]), rtol=1e-13)
+    # nodes with a direction below the horizon (θh + θd > π/2) hold the odd reflection of
+    # the model across it, 2 f(grazing) - f(mirrored), floored at 0 (brdf.store.horizon)
+    t_up = 1e-12  # elevation of the grazing direction: the limit to ~1e-12
+    for low, other, first in ((wi, wo, True), (wo, wi, False)):
+        below = low[:, 2] < -1e-15
+        assert below.any()
+        r = low[below] * [1.0, 1.0, -1.0]
+        g = np.hypot(r[:, 0], r[:, 1])[:, None]
+        graze = np.column_stack([r[:, :2] / g * np.cos(t_up), np.full(len(r), np.sin(t_up))])
+        o = other[below]
+        lim, mirror = (m.eval(graze, o), m.eval(r, o)) if first else (m.eval(o, graze),
+                                                                      m.eval(o, r))
+        ghost = np.maximum(2 * lim - mirror, 0.0)
+        np.testing.assert_allclose(v[below], ghost, rtol=1e-9, atol=1e-12)
 
 
 def test_tabulate_spectral_needs_wavelength_axis():

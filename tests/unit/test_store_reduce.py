@@ -37,10 +37,32 @@ def _grid_dirs(axes):
 
 
 def _on_grid(fn, wi, wo):
-    """``fn`` as tabulated: 0 at horizon nodes (θ = π/2, ``geometry.above_horizon``)."""
-    wi, wo = np.broadcast_arrays(wi, wo)
-    return np.where(geo.above_horizon(wi[..., 2]) & geo.above_horizon(wo[..., 2]),
-                    fn(wi, wo), 0.0)
+    """``fn`` as tabulated (``brdf.store.horizon``), for the continuous closed forms here.
+
+    Above the horizon and at it (θ = π/2, where a continuous ``fn`` equals its limit from
+    above): ``fn``.  Strictly below (half/difference nodes): the odd reflection across
+    the horizon, 2 fn(P w) - fn(R w), P w = (x, y, 0) / |(x, y)|, R w = (x, y, -z),
+    floored at 0.
+    """
+    wi, wo = (np.array(w, dtype=float) for w in np.broadcast_arrays(wi, wo))
+    out = fn(wi, wo)
+    for w in (wi, wo):
+        below = w[..., 2] < -geo.HORIZON_COS
+        if not below.any():
+            continue
+        p = w.copy()
+        p[..., 2] = 0.0
+        p /= np.where(below, np.hypot(p[..., 0], p[..., 1]), 1.0)[..., None]  # below: > 0
+        r = w * np.array([1.0, 1.0, -1.0])
+        pw, rw = wi.copy(), wi.copy()
+        qw, sw = wo.copy(), wo.copy()
+        if w is wi:
+            pw[below], rw[below] = p[below], r[below]
+        else:
+            qw[below], sw[below] = p[below], r[below]
+        ghost = np.maximum(2.0 * fn(pw, qw) - fn(rw, sw), 0.0)
+        out = np.where(below, ghost, out)
+    return out
 
 
 def _rel(r, f):
@@ -171,8 +193,11 @@ def test_reciprocal_exact_and_reported(axes_of):
     wi, wo = coords_to_directions(red_n.axis_set, c)
     wi, wo = np.broadcast_to(wi, (len(c[axes[0].name]), 3)), np.broadcast_to(wo, wi.shape)
     f = _on_grid(nonrecip_f, wi, wo)
-    r = _on_grid(iso_f, wi, wo) * (1 + 0.25 * (wi[:, 2] + wo[:, 2]))
-    # atol: below-horizon nodes (0) pick up ~1e-16 of interpolation rounding
+    r = 0.5 * (f + _on_grid(nonrecip_f, wo, wi))
+    above = geo.above_horizon(wi[:, 2]) & geo.above_horizon(wo[:, 2])
+    closed = iso_f(wi, wo) * (1 + 0.25 * (wi[:, 2] + wo[:, 2]))
+    np.testing.assert_allclose(r[above], closed[above], rtol=1e-12)
+    # atol: ghost nodes below the horizon are sums of a few values: ~1e-16 of rounding
     np.testing.assert_allclose(np.asarray(red_n.values).ravel(), r, rtol=1e-12, atol=1e-14)
     mx, rms = _rel(r, f)
     assert mx > 0.01

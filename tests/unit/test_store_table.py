@@ -316,9 +316,13 @@ def test_from_function_tabulates_exactly_at_grid_points(rng):
     assert t.shape == (4, 6, 4, 6, 2, 3, 2)
     ti, pi_, to, po, x, y, lam = np.meshgrid(*[a.values for a in axes], indexing="ij")
     wi, wo = geo.angles_to_directions(ti.ravel(), pi_.ravel(), to.ravel(), po.ravel())
-    ref = iso_f(wi, wo, lam.ravel(), x.ravel(), y.ravel())
-    ref = np.where(geo.above_horizon(wi[:, 2]) & geo.above_horizon(wo[:, 2]), ref, 0.0)
-    np.testing.assert_allclose(t.values, ref.reshape(t.shape), rtol=1e-14)  # 0 at θ = π/2
+    ref = iso_f(wi, wo, lam.ravel(), x.ravel(), y.ravel()).reshape(t.shape)
+    above = (geo.above_horizon(wi[:, 2]) & geo.above_horizon(wo[:, 2])).reshape(t.shape)
+    np.testing.assert_allclose(t.values[above], ref[above], rtol=1e-14)
+    # nodes at θ = π/2 hold the limit from above of the (continuous) f: its value there,
+    # to the Richardson error of the limit, (1.5e-8 rad)^2 x f'' ~ 1e-16
+    assert not above.all()
+    np.testing.assert_allclose(t.values[~above], ref[~above], rtol=1e-13)
     assert seen["args"][0][1] == 3 and len(set(s[0] for s in seen["args"])) == 1
     assert "from_function" in t.provenance["source"]
 

@@ -1,0 +1,186 @@
+"""What a table node at or below the horizon holds (used by :func:`from_function`).
+
+A polar node at θ = π/2 (``numpy.pi / 2``, cos = 6.1e-17) is at the horizon, where
+every query reads 0 (``geometry.above_horizon``), but the node is the support of the
+interpolant for the queries just above it.  So it holds the one-sided limit of f_r
+as the grazing direction rises to the horizon from above; a node holding 0 made
+every query in the last cell interpolate towards 0 (51 % off near grazing on a
+19-node axis).
+
+- **Limit** (a direction with ``|z| <= geometry.HORIZON_COS``): the source is
+  evaluated with that direction lifted, at the same azimuth, to the elevations
+  t = δ, 2δ, 4δ above the horizon (δ = 2^-26 rad ≈ 1.5e-8); the limit is the
+  Richardson value ``2 g(δ) - g(2δ)`` (error O(δ²): δ² = 2.2e-16, one ulp, for a
+  source whose features are ~1 rad wide; (δ/α)² for a lobe of width α).  The
+  increments tell a limit from a divergence: they halve with t for a smooth source
+  (ratio 1/2), stay equal for log t and double for 1/t.  Where they shrink by less
+  than 3/4 (GGX with both directions grazing diverges like 1/(cos θi + cos θo)),
+  the node holds the linear extrapolation from the two nodes before it along a
+  polar axis: finite, and no 1e14.
+- **Ghost** (a direction strictly below the horizon: only half/difference
+  layouts have such nodes, where θh + θd passes π/2): no query ever reads it, but
+  an above-horizon query in a cell it closes does.  It holds the odd reflection of
+  the source across the horizon, ``2 L(P w) - f(R w)``, with P w the horizon
+  direction at w's azimuth, L the limit there, R w = (x, y, -z): a C1 extension,
+  so multilinear interpolation keeps its O(h²) error in the cells the horizon
+  cuts.  It is floored at 0 where the limit is >= 0 (a non-negative source gives a
+  non-negative table); where the limit diverges it holds ``f(R w)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..errors import BRDFValueError
+from ..geometry import HORIZON_COS, above_horizon
+from .axes import Axis
+
+__all__ = ["HORIZON_STEP", "edge_points", "edge_values", "fill_divergent"]
+
+#: Elevation (rad) of the first lifted evaluation: sqrt(float64 eps), so the
+#: Richardson error δ² of a unit-width source is one ulp
+HORIZON_STEP = 2.0**-26
+# Increments that shrink by less than this ratio as t halves: no finite limit
+_CONVERGED_RATIO = 0.75
+# Increments below this many ulps of the values are rounding, not a trend
+_NOISE_ULPS = 32.0
+
+
+def edge_points(wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+    """True where ``wi`` or ``wo`` (N, 3) is at or below the horizon: the node is an edge."""
+    return ~(above_horizon(wi[:, 2]) & above_horizon(wo[:, 2]))
+
+
+def _lift(w: np.ndarray, t: float | np.ndarray) -> np.ndarray:
+    """Directions at elevation ``t`` above the horizon, at the azimuths of ``w`` (N, 3)."""
+    x, y = w[:, 0], w[:, 1]
+    r = np.hypot(x, y)
+    pole = r < 1e-300  # the nadir (-z): any azimuth; take +x
+    safe = np.where(pole, 1.0, r)
+    cx = np.where(pole, 1.0, x / safe)
+    cy = np.where(pole, 0.0, y / safe)
+    c, s = np.cos(t), np.sin(t)
+    return np.stack(np.broadcast_arrays(c * cx, c * cy, s), axis=-1)
+
+
+def edge_values(
+    f: Callable, wi: np.ndarray, wo: np.ndarray, extra: Sequence, describe_point: Callable
+) -> np.ndarray:
+    """Values of edge nodes (see the module docstring); NaN where the limit diverges.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(wi, wo, wavelength, x, y)`` as in :func:`from_function`.
+    wi, wo : ndarray, shape (M, 3)
+        The edge nodes' representative directions (at least one at or below the
+        horizon).
+    extra : sequence of (ndarray (M,) or None)
+        wavelength, x, y of those nodes.
+    describe_point : callable
+        ``describe_point(j)``: a description of edge node ``j`` for error messages.
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        Limits and ghosts; NaN at horizon nodes whose limit does not exist
+        (:func:`fill_divergent` replaces them).
+
+    Raises
+    ------
+    BRDFValueError
+        ``f`` returns NaN, or the wrong shape, on the lifted directions.
+    """
+    m = wi.shape[0]
+    zi, zo = wi[:, 2], wo[:, 2]
+    below_i = zi < -HORIZON_COS
+    below_o = zo < -HORIZON_COS
+    below = below_i | below_o
+    low_i, low_o = ~above_horizon(zi), ~above_horizon(zo)
+    pairs_i, pairs_o = [], []
+    for t in (HORIZON_STEP, 2 * HORIZON_STEP, 4 * HORIZON_STEP):
+        pairs_i.append(np.where(low_i[:, None], _lift(wi, t), wi))
+        pairs_o.append(np.where(low_o[:, None], _lift(wo, t), wo))
+    flip = np.array([1.0, 1.0, -1.0])
+    nb = int(below.sum())
+    if nb:  # the mirror images R w of the below-horizon directions
+        pairs_i.append(np.where(below_i[below, None], wi[below] * flip, wi[below]))
+        pairs_o.append(np.where(below_o[below, None], wo[below] * flip, wo[below]))
+    args = [None if e is None else np.concatenate([e] * 3 + [e[below]]) for e in extra]
+    g = np.asarray(f(np.concatenate(pairs_i), np.concatenate(pairs_o), *args), dtype=np.float64)
+    if g.shape != (3 * m + nb,):
+        raise BRDFValueError(
+            f"f must return shape (N,) = ({3 * m + nb},) for N queries; got {g.shape}"
+        )
+    if np.isnan(g).any():
+        j = int(np.argmax(np.isnan(g)))
+        j = j % m if j < 3 * m else int(np.flatnonzero(below)[j - 3 * m])
+        raise BRDFValueError(
+            f"f returned nan approaching the horizon (elevation {HORIZON_STEP:.3g} rad) "
+            f"from grid point {describe_point(j)}"
+        )
+    g1, g2, g4 = g[:m], g[m : 2 * m], g[2 * m : 3 * m]
+    with np.errstate(invalid="ignore", over="ignore"):
+        d1, d2 = g1 - g2, g2 - g4
+        scale = np.maximum(np.maximum(np.abs(g1), np.abs(g2)), np.abs(g4))
+        noise = _NOISE_ULPS * np.finfo(np.float64).eps * scale
+        converged = np.isfinite(scale) & (
+            (np.abs(d1) <= noise) | (np.abs(d1) <= _CONVERGED_RATIO * np.abs(d2))
+        )
+        limit = np.where(converged, g1 + d1, np.nan)  # Richardson: 2 g(δ) - g(2δ)
+    if nb:
+        mirror = g[3 * m :]
+        lim_b = limit[below]
+        ghost = 2.0 * lim_b - mirror
+        ghost = np.where(lim_b >= 0.0, np.maximum(ghost, 0.0), ghost)
+        limit[below] = np.where(np.isfinite(lim_b), ghost, mirror)
+    return limit
+
+
+def fill_divergent(values: np.ndarray, axes: Sequence[Axis], describe_index: Callable) -> None:
+    """Replace NaN nodes (no finite limit) by linear extrapolation along a polar axis.
+
+    In place.  Each NaN node takes ``f1 + (f1 - f2) (θ - θ1) / (θ1 - θ2)`` from the
+    two nodes before it (θ1 > θ2) along the first polar axis where both are
+    finite (floored at 0 when both are >= 0), or ``f1`` when the axis has only one
+    node before it; passes repeat while they fill nodes (a corner node at θi = θo
+    = π/2 fills from its filled edge neighbours).
+
+    Raises
+    ------
+    BRDFValueError
+        A node with no finite limit and no finite node before it on any polar axis.
+    """
+    polar = [k for k, a in enumerate(axes) if a.name.startswith("theta")]
+    while True:
+        missing = np.isnan(values)
+        if not missing.any():
+            return
+        for k in polar:
+            v = axes[k].values
+            if v.size < 2:
+                continue
+            moved = np.moveaxis(values, k, 0)  # a view: writes go to ``values``
+            miss = np.moveaxis(np.isnan(values), k, 0)
+            for i in range(1, v.size):
+                hole = miss[i]
+                if not hole.any():
+                    continue
+                f1 = moved[i - 1]
+                if i >= 2:
+                    f2 = moved[i - 2]
+                    s = (v[i] - v[i - 1]) / (v[i - 1] - v[i - 2])
+                    est = f1 + (f1 - f2) * s
+                    est = np.where((f1 >= 0) & (f2 >= 0), np.maximum(est, 0.0), est)
+                else:
+                    est = f1
+                ok = hole & np.isfinite(est)
+                moved[i][ok] = est[ok]
+        if np.array_equal(np.isnan(values), missing):
+            where = tuple(int(i[0]) for i in np.nonzero(missing))
+            raise BRDFValueError(
+                f"f has no finite limit at the horizon at grid point {describe_index(where)} "
+                "and no finite node before it on a polar axis to extrapolate from"
+            )
