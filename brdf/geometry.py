@@ -53,8 +53,9 @@ __all__ = [
 
 TWO_PI = 2.0 * np.pi
 
-#: The horizon rule, used by the models, the store's tabulation and the store's eval:
-#: a direction is at or below the horizon (BRDF 0) when cos θ = z <= HORIZON_COS.
+#: The horizon rule, used by the models and the store's eval: a direction is at or
+#: below the horizon (BRDF 0) when cos θ = z <= HORIZON_COS.  A table node there is not
+#: a query: the store's tabulation puts the limit from above in it (brdf.store.horizon).
 #: The float nearest π/2 (``numpy.pi / 2``, the end of a polar axis) has
 #: cos = 6.1e-17 > 0, and the rotations of the half/difference frame leave a few
 #: 1e-17 of rounding in z where θh + θd = π/2; without a margin those nodes read as

@@ -245,7 +245,9 @@ class Table:
         ndarray, shape (...) or (..., L)
             (..., L) when the table has a wavelength axis of L bands and
             ``wavelength`` is None; float64.  0 where wi or wo is at or below the
-            horizon (z <= 0).
+            horizon (z <= ``geometry.HORIZON_COS``, as the models); just above it the
+            interpolant tends to the limit a tabulated node at θ = π/2 holds
+            (:mod:`brdf.store.horizon`).
 
         Raises
         ------
