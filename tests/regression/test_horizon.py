@@ -290,3 +290,42 @@ def test_bad_sources_at_the_horizon_raise_naming_the_grid_point():
     only = [Axis("theta_i", [np.pi / 2]), Axis("theta_o", [0.0]), Axis("phi_d", [0.0])]
     with pytest.raises(BRDFValueError, match="no finite limit at the horizon"):
         from_function(lambda wi, wo, lam, x, y: 1.0 / wi[:, 2], only)
+
+
+@pytest.mark.parametrize(
+    "g, limit",
+    [
+        (lambda z: 0.5 + z, 0.5),  # smooth: increments halve
+        (lambda z: z, 0.0),  # limit 0 (an f_r cos θ source): not a divergence
+        (lambda z: 1.0 + np.sqrt(z), 1.0),  # infinite slope: increments shrink by 1/√2
+        (lambda z: 1.0 - np.log(z), None),  # log divergence: equal increments
+        (lambda z: 1.0 / np.sqrt(z), None),  # increments grow by √2
+    ],
+)
+def test_limit_or_divergence_is_told_from_the_increments(g, limit):
+    th = np.linspace(0.0, np.pi / 2, 5)
+    t = from_function(
+        lambda wi, wo, lam, x, y: g(wi[:, 2]), _iso_axes(th)[:2] + [Axis("phi_d", [0.0])]
+    )
+    node = t.values[-1, 0, 0]
+    if limit is not None:  # Richardson from 1.5e-8 rad: exact for linear g; √δ ~ 1e-4 else
+        assert node == pytest.approx(limit, abs=1e-4 if limit == 1.0 else 1e-15)
+    else:  # no finite limit: linear extrapolation from the nodes at 67.5° and 45°
+        c = np.cos(th)
+        assert node == pytest.approx(2 * g(c[-2]) - g(c[-3]), rel=1e-12)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_divergent_nodes_fill_in_either_storage_type(dtype):
+    th = np.linspace(0.0, np.pi / 2, 4)
+    t = from_function(
+        lambda wi, wo, lam, x, y: 1.0 / (wi[:, 2] + wo[:, 2]), _iso_axes(th), dtype=dtype
+    )
+    assert t.values.dtype == dtype and np.isfinite(t.values).all()
+    c = np.cos(th)
+    tol = 1e-6 if dtype == np.float32 else 1e-12
+    # one direction grazing: the finite limit 1 / cos θ of the other
+    np.testing.assert_allclose(t.values[-1, :-1, 0], 1.0 / c[:-1], rtol=tol)
+    np.testing.assert_allclose(t.values[:-1, -1, 0], 1.0 / c[:-1], rtol=tol)
+    # both grazing (divergent): from the θi = 67.5° and 45° nodes of the θo = π/2 edge
+    assert t.values[-1, -1, 0] == pytest.approx(2 / c[-2] - 1 / c[-3], rel=tol)
