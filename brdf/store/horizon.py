@@ -13,8 +13,9 @@ every query in the last cell interpolate towards 0 (51 % off near grazing on a
   Richardson value ``2 g(δ) - g(2δ)`` (error O(δ²): δ² = 2.2e-16, one ulp, for a
   source whose features are ~1 rad wide; (δ/α)² for a lobe of width α).  The
   increments tell a limit from a divergence: they halve with t for a smooth source
-  (ratio 1/2), stay equal for log t and double for 1/t.  Where they shrink by less
-  than 3/4 (GGX with both directions grazing diverges like 1/(cos θi + cos θo)),
+  (ratio 1/2), stay equal for log t and double for 1/t.  Where the last increment
+  exceeds 3/4 of the one before and 32 ulps of the values (GGX with both directions
+  grazing diverges like 1/(cos θi + cos θo)),
   the node holds the linear extrapolation from the two nodes before it along a
   polar axis: finite, and no 1e14.
 - **Ghost** (a direction strictly below the horizon: only half/difference
@@ -42,7 +43,7 @@ __all__ = ["HORIZON_STEP", "edge_points", "edge_values", "fill_divergent"]
 #: Elevation (rad) of the first lifted evaluation: sqrt(float64 eps), so the
 #: Richardson error δ² of a unit-width source is one ulp
 HORIZON_STEP = 2.0**-26
-# Increments that shrink by less than this ratio as t halves: no finite limit
+# A last increment above this fraction of the one before (t halving): no finite limit
 _CONVERGED_RATIO = 0.75
 # Increments below this many ulps of the values are rounding, not a trend
 _NOISE_ULPS = 32.0
