@@ -25,7 +25,10 @@ every query in the last cell interpolate towards 0 (51 % off near grazing on a
   direction at w's azimuth, L the limit there, R w = (x, y, -z): a C1 extension,
   so multilinear interpolation keeps its O(h²) error in the cells the horizon
   cuts.  It is floored at 0 where the limit is >= 0 (a non-negative source gives a
-  non-negative table); where the limit diverges it holds ``f(R w)``.
+  non-negative table); where the limit diverges it holds ``f(R w)``.  Only nodes
+  that close a cell with a node at or above the horizon need it (:func:`ghost_support`:
+  the height of wi and wo over a cell peaks at a corner, so no other cell holds a
+  query above the horizon); the others hold 0 and cost no evaluation.
 """
 
 from __future__ import annotations
@@ -35,10 +38,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ..errors import BRDFValueError
-from ..geometry import HORIZON_COS, above_horizon
+from ..geometry import HORIZON_COS, above_horizon, half_diff_to_directions
 from .axes import Axis
 
-__all__ = ["HORIZON_STEP", "edge_points", "edge_values", "fill_divergent"]
+__all__ = ["HORIZON_STEP", "edge_points", "edge_values", "fill_divergent", "ghost_support"]
 
 #: Elevation (rad) of the first lifted evaluation: sqrt(float64 eps), so the
 #: Richardson error δ² of a unit-width source is one ulp
@@ -185,3 +188,47 @@ def fill_divergent(values: np.ndarray, axes: Sequence[Axis], describe_index: Cal
                 f"f has no finite limit at the horizon at grid point {describe_index(where)} "
                 "and no finite node before it on a polar axis to extrapolate from"
             )
+
+
+def ghost_support(axes: Sequence[Axis]) -> np.ndarray:
+    """Which (θh, θd, φd) nodes of a half/difference grid may be read by a query.
+
+    True where the node, or a node of one of the cells it closes, has both wi and wo
+    at or above the horizon (``z >= -HORIZON_COS``).  Over a cell the heights of wi
+    and wo peak at a corner: in θh and θd they fall monotonically where they can be
+    negative (cos φd > 0 for wi, < 0 for wo), and in φd they are A -/+ B cos φd, whose
+    maxima over an interval lie at its ends.  So a below-horizon node that is False
+    here is never a corner of a cell holding an above-horizon query.  The heights do
+    not depend on φh.
+
+    Parameters
+    ----------
+    axes : sequence of Axis
+        The table's axes, with ``theta_h``, ``theta_d`` and ``phi_d`` among them.
+
+    Returns
+    -------
+    ndarray of bool, shape (len(theta_h), len(theta_d), len(phi_d))
+    """
+    by_name = {a.name: a for a in axes}
+    th, td, pd = (by_name[n] for n in ("theta_h", "theta_d", "phi_d"))
+    ok = np.empty((len(th), len(td), len(pd)), dtype=bool)
+    d, p = td.values[:, None], pd.values[None, :]
+    for i, h in enumerate(th.values):  # one θh slab at a time: bounded memory
+        wi, wo = half_diff_to_directions(h, 0.0, d, p)
+        ok[i] = (wi[..., 2] >= -HORIZON_COS) & (wo[..., 2] >= -HORIZON_COS)
+    near = ok
+    for k, a in enumerate((th, td, pd)):  # separable: the 3 x 3 x 3 neighbourhood
+        grown = near.copy()
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        lo[k], hi[k] = slice(None, -1), slice(1, None)
+        grown[tuple(lo)] |= near[tuple(hi)]
+        grown[tuple(hi)] |= near[tuple(lo)]
+        if a.periodic and len(a) > 1:  # the cell from the last sample to the first
+            first, last = [slice(None)] * 3, [slice(None)] * 3
+            first[k], last[k] = 0, -1
+            grown[tuple(first)] |= near[tuple(last)]
+            grown[tuple(last)] |= near[tuple(first)]
+        near = grown
+    return near

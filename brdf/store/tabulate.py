@@ -11,7 +11,7 @@ from tqdm.auto import tqdm
 from .._checks import describe
 from ..errors import BRDFTypeError, BRDFValueError
 from .axes import Axis, coords_to_directions
-from .horizon import edge_points, edge_values, fill_divergent
+from .horizon import edge_points, edge_values, fill_divergent, ghost_support
 from .table import Table, check_axes
 
 __all__ = ["from_function", "grid_coords"]
@@ -114,6 +114,10 @@ def from_function(
     show = nblocks > 16 if progress is None else bool(progress)
     names = tuple(a.name for a in axes)
     divergent = False
+    support = None  # half/difference grids: the below-horizon nodes a query may read
+    if axis_set in ("half_diff", "half_diff_isotropic"):
+        support = ghost_support(axes)
+        hdp = [names.index(n) for n in ("theta_h", "theta_d", "phi_d")]
     with tqdm(total=total, disable=not show, desc="tabulate", unit="pt") as bar:
         for start in range(0, total, block_size):
             stop = min(total, start + block_size)
@@ -143,6 +147,11 @@ def from_function(
                 raise BRDFValueError(
                     f"f returned {float(r[j])!r} (not finite) at grid point {point}"
                 )
+            if support is not None and edge.any():  # nodes no query reaches hold 0
+                multi = np.unravel_index(np.arange(start, stop), shape)
+                unread = edge & ~support[tuple(multi[k] for k in hdp)]
+                r = np.where(unread, 0.0, r)
+                edge &= ~unread
             if edge.any():  # the horizon rule of nodes: limits and ghosts (store.horizon)
                 e = np.flatnonzero(edge)
                 r = np.array(r)  # f's own array may be read-only or reused

@@ -24,6 +24,7 @@ from brdf.errors import BRDFValueError
 from brdf.models import create
 from brdf.store import Axis, from_function
 from brdf.store.axes import coords_to_directions
+from brdf.store.horizon import ghost_support
 
 from ._reference import ggx_none
 
@@ -169,8 +170,13 @@ def test_lambert_table_holds_rho_over_pi_at_the_horizon(layout):
     assert at.any()
     # every node at or above the horizon: rho/π (the limit is the constant itself)
     np.testing.assert_allclose(v[ok], rho / np.pi, rtol=1e-13)
-    # ghosts below the horizon: 2 rho/π - rho/π, the same constant
-    np.testing.assert_allclose(v, rho / np.pi, rtol=1e-13)
+    # ghosts below the horizon: 2 rho/π - rho/π, the same constant, where a query can
+    # reach them (ghost_support); 0 elsewhere
+    if layout == "half_diff_isotropic":
+        read = ghost_support(axes).ravel()
+        assert not read.all() and read[ok].all()
+        np.testing.assert_allclose(v[read], rho / np.pi, rtol=1e-13)
+        assert np.all(v[~read] == 0.0)
     rng = np.random.default_rng(1)
     for z in (1e-12, 1e-6, 1e-2):  # grazing queries read the model's limit
         a = _grazing(rng.uniform(0, 6.28, 50), z)
@@ -261,24 +267,38 @@ def test_queries_at_and_below_the_horizon_read_zero():
 
 
 def test_half_diff_ghost_nodes_hold_the_reflection_and_queries_below_read_zero():
-    t = from_function(_smooth, _merl_axes())
+    axes = _merl_axes()
+    t = from_function(_smooth, axes)
     c = np.meshgrid(TH19, TH19, PHI, indexing="ij")
+    names = ("theta_h", "theta_d", "phi_d")
     wi, wo = coords_to_directions(
-        "half_diff_isotropic",
-        dict(zip(("theta_h", "theta_d", "phi_d"), [g.ravel() for g in c], strict=True)),
+        "half_diff_isotropic", dict(zip(names, [g.ravel() for g in c], strict=True))
     )
     v = t.values.ravel()
     below = wi[:, 2] < -geo.HORIZON_COS
-    assert below.sum() > v.size // 6
+    assert below.sum() > v.size // 6 and not (wo[below, 2] < 0).any()
     p = wi[below].copy()
     p[:, 2] = 0.0
     p /= np.hypot(p[:, 0], p[:, 1])[:, None]
-    ghost = 2 * _smooth(p, wo[below]) - _smooth(wi[below] * [1, 1, -1], wo[below])
-    np.testing.assert_allclose(v[below], np.maximum(ghost, 0.0), rtol=1e-12, atol=1e-13)
-    rng = np.random.default_rng(5)
+    ghost = np.zeros(v.size)
+    ghost[below] = 2 * _smooth(p, wo[below]) - _smooth(wi[below] * [1, 1, -1], wo[below])
+    ghost = np.maximum(ghost, 0.0)
+    read = ghost_support(axes).ravel()
+    assert 0 < (below & read).sum() < below.sum() // 2  # a band along the horizon
+    np.testing.assert_allclose(v[below & read], ghost[below & read], rtol=1e-12, atol=1e-13)
+    assert np.all(v[below & ~read] == 0.0)
+    # the band is all a query reads: the table with ghosts at every below node (built
+    # here) interpolates the same at pairs above the horizon, most of them grazing
+    full = np.where(below, ghost, v).reshape(t.shape)
+    from brdf.store import Table
+
+    ref_table = Table(axes, full)
+    rng = np.random.default_rng(8)
+    a = _grazing(rng.uniform(0, 6.28, 4000), rng.uniform(1e-12, 1, 4000) ** 3)
+    b = _grazing(rng.uniform(0, 6.28, 4000), rng.uniform(1e-12, 1, 4000))
+    np.testing.assert_allclose(t.eval(a, b), ref_table.eval(a, b), rtol=1e-13)
     a = _grazing(rng.uniform(0, 6.28, 100), -rng.uniform(1e-12, 1, 100))
-    b = _grazing(rng.uniform(0, 6.28, 100), rng.uniform(1e-12, 1, 100))
-    assert np.all(t.eval(a, b) == 0.0) and np.all(t.eval(b, a) == 0.0)
+    assert np.all(t.eval(a, b[:100]) == 0.0) and np.all(t.eval(b[:100], a) == 0.0)
 
 
 def test_bad_sources_at_the_horizon_raise_naming_the_grid_point():

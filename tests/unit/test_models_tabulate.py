@@ -7,6 +7,7 @@ import pytest
 
 from brdf import models, store
 from brdf.geometry import half_diff_to_directions, isotropic_to_directions
+from brdf.store.horizon import ghost_support
 
 
 def test_tabulate_isotropic_spectral():
@@ -42,8 +43,10 @@ def test_tabulate_grey_half_diff():
     # nodes with a direction below the horizon (θh + θd > π/2) hold the odd reflection of
     # the model across it, 2 f(grazing) - f(mirrored), floored at 0 (brdf.store.horizon)
     t_up = 1e-12  # elevation of the grazing direction: the limit to ~1e-12
+    read = ghost_support(axes).ravel()
+    assert np.all(v[~read] == 0.0) and not read.all()
     for low, other, first in ((wi, wo, True), (wo, wi, False)):
-        below = low[:, 2] < -1e-15
+        below = (low[:, 2] < -1e-15) & read  # the others, which no query reaches, hold 0
         assert below.any()
         r = low[below] * [1.0, 1.0, -1.0]
         g = np.hypot(r[:, 0], r[:, 1])[:, None]

@@ -12,6 +12,7 @@ import pytest
 from brdf import geometry as geo
 from brdf.errors import BRDFValueError
 from brdf.store import Axis, Table, from_function
+from brdf.store.horizon import ghost_support
 from brdf.store.interp import axis_weights, gather, interpolate
 
 from .test_store_support import (
@@ -36,13 +37,13 @@ def _grid_dirs(axes):
     return [x.ravel() for x in c]
 
 
-def _on_grid(fn, wi, wo):
+def _on_grid(fn, wi, wo, read=None):
     """``fn`` as tabulated (``brdf.store.horizon``), for the continuous closed forms here.
 
     Above the horizon and at it (θ = π/2, where a continuous ``fn`` equals its limit from
     above): ``fn``.  Strictly below (half/difference nodes): the odd reflection across
     the horizon, 2 fn(P w) - fn(R w), P w = (x, y, 0) / |(x, y)|, R w = (x, y, -z),
-    floored at 0.
+    floored at 0, where ``read`` (the nodes a query can reach) is True, else 0.
     """
     wi, wo = (np.array(w, dtype=float) for w in np.broadcast_arrays(wi, wo))
     out = fn(wi, wo)
@@ -61,8 +62,22 @@ def _on_grid(fn, wi, wo):
         else:
             qw[below], sw[below] = p[below], r[below]
         ghost = np.maximum(2.0 * fn(pw, qw) - fn(rw, sw), 0.0)
+        if read is not None:
+            ghost = np.where(read, ghost, 0.0)
         out = np.where(below, ghost, out)
     return out
+
+
+def _read(axes):
+    """The grid nodes a query can reach (all but far-below half/difference ones), flat."""
+    shape = tuple(len(a) for a in axes)
+    names = [a.name for a in axes]
+    if "theta_h" not in names:
+        return np.ones(int(np.prod(shape)), dtype=bool)
+    sup = ghost_support(axes)  # (θh, θd, φd)
+    if "phi_h" in names:
+        sup = sup[:, None]
+    return np.broadcast_to(sup, shape).ravel()
 
 
 def _rel(r, f):
@@ -192,8 +207,9 @@ def test_reciprocal_exact_and_reported(axes_of):
     c = dict(zip([a.name for a in axes], _grid_dirs(axes), strict=True))
     wi, wo = coords_to_directions(red_n.axis_set, c)
     wi, wo = np.broadcast_to(wi, (len(c[axes[0].name]), 3)), np.broadcast_to(wo, wi.shape)
-    f = _on_grid(nonrecip_f, wi, wo)
-    r = 0.5 * (f + _on_grid(nonrecip_f, wo, wi))
+    read = _read(axes)
+    f = _on_grid(nonrecip_f, wi, wo, read)
+    r = 0.5 * (f + _on_grid(nonrecip_f, wo, wi, read))
     above = geo.above_horizon(wi[:, 2]) & geo.above_horizon(wo[:, 2])
     closed = iso_f(wi, wo) * (1 + 0.25 * (wi[:, 2] + wo[:, 2]))
     np.testing.assert_allclose(r[above], closed[above], rtol=1e-12)
