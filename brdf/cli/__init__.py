@@ -19,6 +19,9 @@ Conventions kept by :func:`main` for every command:
 - any other exception is a bug: its traceback prints (exit 1, Python's own);
 - Ctrl-C prints one line and exits 130.
 
+Every command's ``--help`` ends with its exit statuses and one example, from the
+one table in :mod:`brdf.cli._help` (docs/cli.md shows the same table).
+
 Startup stays instant: ``brdf --version`` is answered before any parser is
 built, and the command modules import the library only inside ``run`` (see
 ``tests/integration/test_cli_conventions.py``, which checks what a parse imports).
@@ -34,6 +37,7 @@ import sys
 import traceback
 from collections.abc import Iterator
 
+from ._help import epilog
 from ._output import add_common_flags, add_debug_flag
 
 __all__ = ["main", "build_parser", "command_names", "Parser"]
@@ -72,7 +76,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in command_names():
         module = importlib.import_module(f"{__name__}.{name}")
-        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP, epilog=epilog(name),
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         if command is None or command == name:
             module.add_arguments(p)
             add_common_flags(p)
