@@ -39,6 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "scalar_spectral, llvm_ad_spectral ...); a spectral one gets "
                              "RGB-fitted eta/k as spectra (default: RGB values, exact in "
                              "the RGB variants)")
+    parser.add_argument("--bsdf-only", action="store_true",
+                        help="Mitsuba .xml: write the <bsdf> alone (in a <scene>, for an "
+                             "<include>) instead of a scene that renders as it is (the "
+                             "material on a sphere under a light, a camera)")
     parser.add_argument("--approximate", action="store_true",
                         help="accepted for compatibility: approximations are the default now")
     add_json_flag(parser)
@@ -54,14 +58,19 @@ def run(args: argparse.Namespace) -> int:
     rep = convert(args.input, args.output, strict=args.strict, grid=args.grid,
                   n_theta=args.n_theta, n_phi=args.n_phi, theta_max_deg=args.theta_max,
                   unmeasured=args.unmeasured, progress=False if args.quiet else None,
-                  variant=args.variant)
+                  variant=args.variant, bsdf_only=args.bsdf_only)
     if rep.get("kind") == "mitsuba":
         err = rep.get("error_vs_mitsuba") or {}
         how = "exact" if rep["exact"] else "APPROXIMATE: " + "; ".join(rep["approximations"])
         meas = (f"; vs Mitsuba 3 median rel. {err['median_rel']:.2g}, max {err['max_rel']:.2g}"
                 f" ({err['n']} pairs, {rep['checked_in']})" if err.get("measured") else
                 f"; error not measured ({err.get('why', 'skipped')})")
-        summary = f"wrote Mitsuba 3 {rep['plugin']} to {args.output} ({how}){meas}"
+        what = {"render": f"a Mitsuba 3 scene to {args.output} (renders as it is: "
+                          f"{rep['plugin']} on a sphere under a light, a camera",
+                "bsdf": f"the Mitsuba 3 {rep['plugin']} <bsdf> alone to {args.output} (",
+                "dict": f"the Mitsuba 3 {rep['plugin']} BSDF dict to {args.output} ("}
+        sep = "; " if rep["scene"] == "render" else ""
+        summary = f"wrote {what[rep['scene']]}{sep}{how}){meas}"
     else:
         extra = ""
         if "resampling_error" in rep:

@@ -35,12 +35,16 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = Fa
             grid: str = "half_diff", n_theta: int = 45, n_phi: int = 90,
             theta_max_deg: float = 88.0, unmeasured: str = "keep",
             progress: bool | None = None, measure_error: bool = True,
-            variant: str | None = None) -> dict:
+            variant: str | None = None, bsdf_only: bool = False) -> dict:
     """Convert ``src`` into ``dst`` (format chosen by ``dst``'s suffix); returns a report.
 
     ``variant`` (Mitsuba outputs) is the Mitsuba 3 variant the file is for: a spectral one
     (``scalar_spectral``, ...) gets RGB-fitted eta/k as spectra, and the export's error is
     measured in ``scalar_spectral``; default: RGB values (exact in the RGB variants).
+    A ``.xml`` is a scene Mitsuba renders as it is (the material on a sphere under a light,
+    a camera: :func:`brdf.io.mitsuba_export.to_mitsuba_xml` ``render=True``; the report's
+    ``"scene"`` is ``"render"``); ``bsdf_only`` writes the ``<bsdf>`` alone in its
+    ``<scene>`` (``"scene": "bsdf"``).  A ``.json`` is the BSDF's ``load_dict`` dict.
 
     Raises
     ------
@@ -55,7 +59,7 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = Fa
     start = time.perf_counter()
     report: dict = {"input": str(src), "output": str(dst)}
     if suffix in (".xml", ".json"):
-        report.update(_to_mitsuba(src, dst, suffix, strict, measure_error, variant))
+        report.update(_to_mitsuba(src, dst, suffix, strict, measure_error, variant, bsdf_only))
     else:
         report.update(_to_data(Path(src), dst, suffix, grid, n_theta, n_phi, theta_max_deg,
                                unmeasured, progress))
@@ -64,7 +68,7 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = Fa
 
 
 def _to_mitsuba(src, dst: Path, suffix: str, strict: bool, measure_error: bool,
-                variant: str | None) -> dict:
+                variant: str | None, bsdf_only: bool = False) -> dict:
     from .._atomic import atomic_path
     from ..materials import load
     from .mitsuba_check import export_error
@@ -86,14 +90,16 @@ def _to_mitsuba(src, dst: Path, suffix: str, strict: bool, measure_error: bool,
         warnings.simplefilter("ignore", BRDFWarning)
         d = to_mitsuba_dict(material, strict=False, variant=variant)
         if suffix == ".xml":
-            write_mitsuba_xml(dst, material, strict=False, variant=variant)
+            write_mitsuba_xml(dst, material, strict=False, variant=variant,
+                              render=not bsdf_only)
         else:
             with atomic_path(dst) as tmp:
                 tmp.write_text(json.dumps(d, indent=2), encoding="utf-8")
     check = "scalar_spectral" if spectral else "scalar_rgb"
     out = {"kind": "mitsuba", "plugin": d.get("type"), "exact": not notes,
            "approximations": notes, "variant": variant or "RGB variants",
-           "checked_in": check}
+           "checked_in": check,
+           "scene": "dict" if suffix == ".json" else "bsdf" if bsdf_only else "render"}
     if measure_error:
         out["error_vs_mitsuba"] = export_error(material, d, variant=check)
     return out

@@ -383,20 +383,77 @@ def _xml_node(tag: str, name: str | None, node: Any, indent: str) -> list[str]:
     return lines
 
 
+#: the renderable scene around the material (:func:`to_mitsuba_xml` ``render=True``): a unit
+#: sphere at the origin seen from +z by a 30 degree perspective camera (the sphere fills
+#: 75 % of the frame), a directional light from (1, 1, 1) of irradiance pi (a white
+#: diffuser facing it has radiance 1, the toolkit's intensity 1) and a uniform sky of
+#: radiance SKY (the background's value; it also lights the sphere's shadowed side).
+#: ``mitsuba -D spp=16 -D res=64 scene.xml`` changes the sample count and the size.
+SKY = 0.05
+_SCENE_HEAD = """\
+    <default name="spp" value="64"/>
+    <default name="res" value="256"/>
+    <integrator type="path">
+        <integer name="max_depth" value="4"/>
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="30"/>
+        <transform name="to_world">
+            <lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent">
+            <integer name="sample_count" value="$spp"/>
+        </sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="$res"/>
+            <integer name="height" value="$res"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+    <emitter type="directional">
+        <vector name="direction" value="-1, -1, -1"/>
+        <rgb name="irradiance" value="3.14159265"/>
+    </emitter>
+    <emitter type="constant">
+        <rgb name="radiance" value="{sky}"/>
+    </emitter>"""
+_SCENE_TAIL = """\
+    <shape type="sphere">
+        <ref id={ref}/>
+    </shape>"""
+
+
 def to_mitsuba_xml(model, *, strict: bool = True, wavelengths=None, bsdf_id: str | None = None,
-                   scene: bool = False, variant: str | None = None) -> str:
-    """The same BSDF as Mitsuba 3 XML (a ``<bsdf>`` element, or a whole ``<scene>``).
+                   scene: bool = False, render: bool = False,
+                   variant: str | None = None) -> str:
+    """The same BSDF as Mitsuba 3 XML: a ``<bsdf>`` element, or a whole ``<scene>``.
 
     Parameters
     ----------
     model, strict, wavelengths, variant
         As for :func:`to_mitsuba_dict`; the variant is named in a comment.
     bsdf_id : str, optional
-        ``id`` attribute of the top ``<bsdf>`` (to reference it from shapes).
+        ``id`` attribute of the top ``<bsdf>`` (to reference it from shapes; a
+        renderable scene names it ``"material"`` unless given).
     scene : bool
         Wrap it in ``<scene version="3.0.0">`` so that ``mitsuba.load_file``
         accepts the file on its own.
+    render : bool
+        With ``scene``: a scene Mitsuba renders as it is (``mitsuba scene.xml``): the
+        material on a unit sphere, a directional light, a uniform sky of radiance
+        :data:`SKY`, a perspective camera with an ``hdrfilm`` and a ``path`` integrator
+        (see :data:`SKY`); ``False``: the ``<bsdf>`` alone in the scene.
+
+    Examples
+    --------
+    >>> print(to_mitsuba_xml({"type": "lambert", "albedo": 0.5}))
+    <bsdf type="diffuse">
+        <rgb name="reflectance" value="0.5, 0.5, 0.5"/>
+    </bsdf>
+    <BLANKLINE>
     """
+    if render and not scene:
+        raise BRDFValueError("render=True needs scene=True (a renderable scene is a <scene>)")
     own = getattr(model, "to_mitsuba", None)
     if callable(own):
         ex, node = _Exporter(strict, None), own()
@@ -405,20 +462,30 @@ def to_mitsuba_xml(model, *, strict: bool = True, wavelengths=None, bsdf_id: str
         node = ex.lobe(d)
     pad = "    " if scene else ""
     lines = _xml_node("bsdf", None, node, pad)
+    if render and not bsdf_id:
+        bsdf_id = "material"
     if bsdf_id:
         lines[0] = lines[0].replace("<bsdf ", f"<bsdf id={quoteattr(bsdf_id)} ", 1)
     if ex.conversions:
         lines.insert(0, f"{pad}<!-- hand-over: {'; '.join(ex.conversions)} -->")
     if ex.notes:
         lines.insert(0, f"{pad}<!-- approximate: {'; '.join(ex.notes)} -->")
+    if render:
+        what = (f"{pad}<!-- the material on a unit sphere under a directional light and a "
+                f"uniform sky ({SKY:g}); render with `mitsuba scene.xml`"
+                + (f" (variant {variant})" if variant else "") + " -->")
+        lines = ([what] + _SCENE_HEAD.format(sky=f"{SKY:g}").splitlines() + lines
+                 + _SCENE_TAIL.format(ref=quoteattr(bsdf_id)).splitlines())
     if scene:
         lines = ['<scene version="3.0.0">'] + lines + ["</scene>"]
     return "\n".join(lines) + "\n"
 
 
 def write_mitsuba_xml(path: str | os.PathLike, model, **kwargs) -> None:
-    """Write :func:`to_mitsuba_xml` (``scene=True`` by default) to ``path`` atomically."""
+    """Write :func:`to_mitsuba_xml` to ``path`` atomically: a renderable scene by default
+    (``scene=True, render=True``); ``render=False`` for the ``<bsdf>`` alone in a scene."""
     kwargs.setdefault("scene", True)
+    kwargs.setdefault("render", kwargs["scene"])
     text = to_mitsuba_xml(model, **kwargs)
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
