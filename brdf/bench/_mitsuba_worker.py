@@ -78,8 +78,13 @@ def _rgb_case(wi, wo, eta, k, alpha: float):
 
 
 def main() -> int:
-    import drjit as dr
-    import mitsuba as mi
+    try:
+        import drjit as dr
+        import mitsuba as mi
+    except ImportError:  # the parent reports the peer as absent, with this line
+        print("Mitsuba 3 is not installed (it is optional): pip install "
+              "'brdf-toolkit[mitsuba]' (or pip install mitsuba)", file=sys.stderr)
+        return 1
     import numpy as np
 
     from brdf.bench.models import directions, optical_constants, wavelength_grid

@@ -97,7 +97,8 @@ def export_error(material, bsdf: dict, *, n: int = 300, seed: int = 0,
     try:
         import mitsuba as mi
     except ImportError:
-        return {"measured": False, "why": "Mitsuba 3 is not installed (pip install mitsuba)"}
+        return {"measured": False, "why": "Mitsuba 3 is not installed (pip install "
+                "'brdf-toolkit[mitsuba]', or pip install mitsuba)"}
     if variant not in mi.variants():
         return {"measured": False, "why": f"this Mitsuba 3 build has no {variant} variant"}
     mi.set_variant(variant)

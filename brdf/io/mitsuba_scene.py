@@ -26,7 +26,7 @@ the toolkit's renderer the same light.  In RGB variants a light is its white's l
 colour (no adaptation), a reflectance spectrum Mitsuba's own RGB of it.
 
 Mitsuba is optional: without it, :func:`require_mitsuba` raises
-:class:`MitsubaMissingError` saying ``pip install mitsuba``.
+:class:`MitsubaMissingError` naming the extra (``pip install 'brdf-toolkit[mitsuba]'``).
 """
 
 from __future__ import annotations
@@ -57,8 +57,9 @@ def require_mitsuba(variant: str):
         import mitsuba as mi
     except ImportError:
         raise MitsubaMissingError(
-            "Mitsuba 3 is not installed (it is optional): `pip install mitsuba` "
-            "(the scalar_spectral and scalar_rgb variants need nothing else)") from None
+            "Mitsuba 3 is not installed (it is optional): pip install 'brdf-toolkit[mitsuba]' "
+            "(or pip install mitsuba; its scalar_spectral and scalar_rgb variants need nothing "
+            "else)") from None
     if variant not in mi.variants():
         raise BRDFValueError(
             f"variant must be a Mitsuba 3 variant of this build ({', '.join(mi.variants())}); "
