@@ -54,7 +54,7 @@ EXITS: dict[str, dict[int, str]] = {
 EXAMPLES: dict[str, str] = {
     "bench": "brdf bench --quick --only store --out bench-results",
     "convert": 'brdf convert "lambert:albedo=0.5+ggx:alpha=0.1,fresnel=conductor,eta=1.5,k=2,'
-               'shadowing=separable" scene.xml && mitsuba scene.xml',
+               'shadowing=separable" scene.xml && mitsuba -m scalar_rgb scene.xml',
     "demo": "brdf demo --out out/demo",
     "fit": 'brdf generate --model "ggx:alpha=0.2" -o campaign.h5 && '
            "brdf fit campaign.h5 --model ggx -o fit.h5",

@@ -65,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
         meas = (f"; vs Mitsuba 3 median rel. {err['median_rel']:.2g}, max {err['max_rel']:.2g}"
                 f" ({err['n']} pairs, {rep['checked_in']})" if err.get("measured") else
                 f"; error not measured ({err.get('why', 'skipped')})")
-        what = {"render": f"a Mitsuba 3 scene to {args.output} (renders as it is: "
+        what = {"render": f"a Mitsuba 3 scene to {args.output} (renders as it is, "
+                          f"mitsuba -m {args.variant or 'scalar_rgb'} {args.output}: "
                           f"{rep['plugin']} on a sphere under a light, a camera",
                 "bsdf": f"the Mitsuba 3 {rep['plugin']} <bsdf> alone to {args.output} (",
                 "dict": f"the Mitsuba 3 {rep['plugin']} BSDF dict to {args.output} ("}

@@ -388,7 +388,8 @@ def _xml_node(tag: str, name: str | None, node: Any, indent: str) -> list[str]:
 #: 75 % of the frame), a directional light from (1, 1, 1) of irradiance pi (a white
 #: diffuser facing it has radiance 1, the toolkit's intensity 1) and a uniform sky of
 #: radiance SKY (the background's value; it also lights the sphere's shadowed side).
-#: ``mitsuba -D spp=16 -D res=64 scene.xml`` changes the sample count and the size.
+#: ``mitsuba -m scalar_rgb -D spp=16 -D res=64 scene.xml`` renders it with 16 samples a
+#: pixel at 64 x 64 (Mitsuba's default variant may be an LLVM one, which needs libLLVM).
 SKY = 0.05
 _SCENE_HEAD = """\
     <default name="spp" value="64"/>
@@ -439,7 +440,8 @@ def to_mitsuba_xml(model, *, strict: bool = True, wavelengths=None, bsdf_id: str
         Wrap it in ``<scene version="3.0.0">`` so that ``mitsuba.load_file``
         accepts the file on its own.
     render : bool
-        With ``scene``: a scene Mitsuba renders as it is (``mitsuba scene.xml``): the
+        With ``scene``: a scene Mitsuba renders as it is (``mitsuba -m scalar_rgb
+        scene.xml``): the
         material on a unit sphere, a directional light, a uniform sky of radiance
         :data:`SKY`, a perspective camera with an ``hdrfilm`` and a ``path`` integrator
         (see :data:`SKY`); ``False``: the ``<bsdf>`` alone in the scene.
@@ -472,8 +474,8 @@ def to_mitsuba_xml(model, *, strict: bool = True, wavelengths=None, bsdf_id: str
         lines.insert(0, f"{pad}<!-- approximate: {'; '.join(ex.notes)} -->")
     if render:
         what = (f"{pad}<!-- the material on a unit sphere under a directional light and a "
-                f"uniform sky ({SKY:g}); render with `mitsuba scene.xml`"
-                + (f" (variant {variant})" if variant else "") + " -->")
+                f"uniform sky ({SKY:g}); render with `mitsuba -m {variant or 'scalar_rgb'} "
+                "scene.xml` -->")
         lines = ([what] + _SCENE_HEAD.format(sky=f"{SKY:g}").splitlines() + lines
                  + _SCENE_TAIL.format(ref=quoteattr(bsdf_id)).splitlines())
     if scene:
