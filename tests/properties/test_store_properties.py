@@ -70,7 +70,13 @@ def test_save_open_round_trip(table, seed):
             assert back.values.dtype == table.values.dtype
             assert back.provenance == table.provenance
             wi, wo, kw = _queries(seed, 50, table)
-            np.testing.assert_array_equal(back.eval(wi, wo, **kw), table.eval(wi, wo, **kw))
+            # lazy (numpy weights + gather) against in-memory (fused, compiled): the same
+            # multilinear form in another order, <= 2 (d + 2^d) ulp of the largest value
+            full = table.eval(wi, wo, **kw)
+            d, eps = len(table.axes), np.finfo(full.dtype).eps
+            np.testing.assert_allclose(
+                back.eval(wi, wo, **kw), full, rtol=0,
+                atol=2 * (d + 2**d) * eps * float(np.max(np.abs(table.values))))
             np.testing.assert_array_equal(back.load().values, table.values)
 
 

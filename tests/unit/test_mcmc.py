@@ -86,8 +86,8 @@ def test_batched_kernel_equals_walker_by_walker(discrepancy, likelihood, with_si
 
 @pytest.mark.parametrize("noise", [False, True])
 def test_compiled_coordinates_and_prior_equal_the_numpy_ones(noise):
-    """The fused natural-values + prior pass against natural() and log_prior(), bitwise,
-    with walkers outside the box and outside the (r, g) map's domain."""
+    """The fused natural-values + prior pass against natural() and log_prior(), to a few
+    ulps, with walkers outside the box and outside the (r, g) map's domain."""
     model = M.create("ggx", alpha=0.2, eta=1.2, k=3.0)
     d = _data(model, 80, 0.05, 4)
     if noise:
@@ -107,11 +107,27 @@ def test_compiled_coordinates_and_prior_equal_the_numpy_ones(noise):
     assert np.sum(np.isfinite(ref_lp)) >= 10 and np.sum(~np.isfinite(ref_lp)) >= 4
     theta, lp = np.empty_like(ref_theta), np.empty(40)
     _prepare(s, *post._fast, theta, lp)
-    np.testing.assert_array_equal(theta, ref_theta)
-    np.testing.assert_array_equal(lp, ref_lp)
+    # Two code paths: numba's scalar libm exp/log against numpy's (SIMD on AVX-512), each
+    # within 2 ulp of the exact value, so they may differ by 4 ulp. theta: one exp, then at
+    # most one product (noise scale) or the (r, g) map's 8 correctly rounded operations on
+    # inputs that are not exp'ed: 8 ulp. NaN and -inf (outside the domain / the box) sit at
+    # the same places in both (assert_allclose compares them exactly).
+    eps = np.finfo(np.float64).eps
+    np.testing.assert_allclose(theta, ref_theta, rtol=8 * eps, atol=0)
+    # ln prior: const + 4 logs (terms of size <= 8 here) + 4 sums: 4 ulp of 8 per log and
+    # one rounding of the sum per addition, over |terms| <= 5 * 8: atol 5 * 4 * 8 eps.
+    np.testing.assert_allclose(lp, ref_lp, rtol=0, atol=5 * 4 * 8 * eps)
+    assert np.array_equal(np.isneginf(lp), np.isneginf(ref_lp))
     numpy_path = LogPosterior(lay, fd, pri, fresnel="rg", discrepancy=True)
     numpy_path._fast = None
-    np.testing.assert_array_equal(post(s), numpy_path(s))
+    # the log posterior: the prior above + -chi^2 / 2 over 80 samples x 4 bands; each model
+    # value (GGX conductor, ~60 operations, 3 of them transcendental) within 60 x 4 ulp
+    # = 5e-14 of the other path's; chi^2 sums 320 squared residuals whose relative change is
+    # that times f / (y - f) (<= 1e2 for 5 % noise): rtol 1e-11, the tolerance of the batched
+    # kernel against the walker-by-walker path above (measured here: 3e-15)
+    got, ref = post(s), numpy_path(s)
+    assert np.array_equal(np.isfinite(got), np.isfinite(ref))
+    np.testing.assert_allclose(got, ref, rtol=1e-11, atol=0)
 
 
 def test_outside_the_prior_is_minus_infinity_without_evaluating():

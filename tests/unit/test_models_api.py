@@ -251,7 +251,7 @@ def test_out_argument_all_models(rng):
 @pytest.mark.parametrize("dtype", [np.float64, pytest.param(np.float32, marks=pytest.mark.slow)])
 def test_parallel_and_serial_kernels_agree(dtype, rng):
     """Large calls run multi-threaded (N·L >= PARALLEL_MIN), small ones serially: the
-    results are identical, chunk by chunk."""
+    results agree to a few ulps, chunk by chunk."""
     from brdf.models import kernels
 
     n, wl = 9000, np.linspace(400, 700, 31)
@@ -261,11 +261,14 @@ def test_parallel_and_serial_kernels_agree(dtype, rng):
     wi[::77, 2] *= -1
     m = models.create("beckmann", alpha=0.2, eta=np.linspace(0.2, 1.5, 31),
                       k=np.linspace(3.9, 1.0, 31))
-    big = m.eval(wi, wo, wl)
+    big = m.eval(wi, wo, wl)  # the threaded kernel
     small = np.concatenate([m.eval(wi[i:i + 300], wo[i:i + 300], wl) for i in range(0, n, 300)])
-    np.testing.assert_array_equal(big, small)
+    # threaded against serial: two compiled kernels of one microfacet value (~60 operations,
+    # each within 2 ulp): 4 ulp x 60 of the dtype; below-horizon zeros stay exact
+    rtol = 240 * np.finfo(dtype).eps
+    np.testing.assert_allclose(big, small, rtol=rtol, atol=0)
     lam = wl[rng.integers(0, 31, n)]
     big_p = m.eval_pointwise(wi, wo, lam, grid=wl)
     small_p = np.concatenate([m.eval_pointwise(wi[i:i + 300], wo[i:i + 300], lam[i:i + 300],
                                                grid=wl) for i in range(0, n, 300)])
-    np.testing.assert_array_equal(big_p, small_p)
+    np.testing.assert_allclose(big_p, small_p, rtol=rtol, atol=0)

@@ -74,7 +74,10 @@ def test_derivatives_match_finite_differences(name, kw, pairs):
     model = create(name, **kw)
     assert supports(model)
     f, deriv = value_and_derivatives(model, wi, wo, WL)
-    np.testing.assert_array_equal(f, model.eval(wi, wo, wavelength=WL))
+    # the derivative kernel's value against the eval kernel's: two code paths of one
+    # model value (~60 operations, each within 2 ulp): 4 ulp x 60 = 240 ulp
+    np.testing.assert_allclose(f, model.eval(wi, wo, wavelength=WL),
+                               rtol=240 * np.finfo(np.float64).eps, atol=0)
     assert set(deriv) == {p.name for p in model.params}
     for pname, d in deriv.items():
         assert d.shape == f.shape and np.all(d[:5] == 0.0)

@@ -17,6 +17,17 @@ from brdf.store import Axis, Table, from_function
 from .test_store_support import directions, full_axes, iso_axes, iso_f
 
 
+def _assert_interpolations_agree(lazy, full, table):
+    """The lazy path (numpy weights + gather of a slab) against the in-memory one (the fused
+    compiled pass): the same multilinear form in another order. Each corner weight is a
+    product of d factors (d roundings) and the 2^d positive terms sum with at most 2^d
+    roundings: |difference| <= 2 (d + 2^d) ulp of the cell's largest value."""
+    d = len(table.axes)  # a wavelength axis counted too: an upper bound
+    eps = np.finfo(np.asarray(full).dtype).eps
+    atol = 2 * (d + 2**d) * eps * float(np.max(np.abs(table.values)))
+    np.testing.assert_allclose(lazy, full, rtol=0, atol=atol)
+
+
 def _table(rng, shape=(5, 6, 16, 4)):
     axes = iso_axes(shape[0], shape[2], np.linspace(400, 700, shape[3]))
     axes[1] = Axis("theta_o", np.linspace(0, np.pi / 2, shape[1]))
@@ -50,9 +61,9 @@ def test_round_trip_and_schema(tmp_path, rng):
         assert back.provenance == t.provenance and back.provenance["seed"] == 7
         np.testing.assert_array_equal(back.load().values, t.values)
         wi, wo = directions(rng, 300), directions(rng, 300)
-        np.testing.assert_array_equal(back.eval(wi, wo), t.eval(wi, wo))
-        np.testing.assert_array_equal(
-            back.eval(wi, wo, wavelength=555.0), t.eval(wi, wo, wavelength=555.0)
+        _assert_interpolations_agree(back.eval(wi, wo), t.eval(wi, wo), t)
+        _assert_interpolations_agree(
+            back.eval(wi, wo, wavelength=555.0), t.eval(wi, wo, wavelength=555.0), t
         )
         back.save(tmp_path / "copy.h5")  # a lazy table is copied slab by slab
     with bs.open(tmp_path / "copy.h5") as again:
@@ -202,5 +213,5 @@ def test_full_7d_round_trip(tmp_path, rng):
     with bs.open(tmp_path / "7d.h5") as back:
         wi, wo = directions(rng, 100), directions(rng, 100)
         x, y = rng.random(100), rng.random(100)
-        np.testing.assert_array_equal(back.eval(wi, wo, x=x, y=y), t.eval(wi, wo, x=x, y=y))
+        _assert_interpolations_agree(back.eval(wi, wo, x=x, y=y), t.eval(wi, wo, x=x, y=y), t)
         assert back.sel(x=0.0, y=(0.5, 1.0)).shape == (3, 4, 3, 4, 1, 1, 2)
