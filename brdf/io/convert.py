@@ -3,8 +3,10 @@
 =======================================  ==================================================
 IN (any :func:`brdf.materials.load` spec)  OUT
 =======================================  ==================================================
-a model spec, model JSON, a fit result   ``.xml`` Mitsuba 3 scene with the BSDF, ``.json``
-(``fit.h5[#name]``), an RGL ``.bsdf``    Mitsuba dict: exact where Mitsuba has the model;
+a model spec, model JSON, a fit result   ``.xml`` Mitsuba 3 scene that renders as it is
+(``fit.h5[#name]``), an RGL ``.bsdf``    (the BSDF on a sphere, a light, a camera;
+                                         ``bsdf_only``: the BSDF alone), ``.json`` Mitsuba
+                                         dict: exact where Mitsuba has the model;
                                          otherwise the nearest plugin, flagged, with its
                                          error measured against Mitsuba itself
 RGL ``.bsdf``                            ``.h5`` store table resampled on a regular grid
