@@ -60,7 +60,8 @@ def from_function(
         3e-8, 6e-8 rad instead; where it has no finite limit, the node holds the
         linear extrapolation from the two nodes before it on a polar axis); one
         strictly below the horizon (half/difference grids) holds the reflection of
-        ``f`` across it, so interpolation next to the horizon keeps its accuracy.
+        ``f`` across it where it closes a cell a query can reach (else 0), so
+        interpolation next to the horizon keeps its accuracy.
         Queries at or below the horizon still read 0 (:meth:`Table.eval`).  See
         :mod:`brdf.store.horizon`.
     axes : sequence of Axis
