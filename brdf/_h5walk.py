@@ -12,9 +12,10 @@ Two stages:
   end-of-file address, which must not lie beyond the real file size (a truncated file);
 - :func:`walk` lists every link with h5py's low-level API (``H5Lvisit``: links are
   listed, never followed) and refuses external and soft links, external storage,
-  virtual datasets, and any dataset or attribute whose claimed size (shape x item
-  size) exceeds the memory budget or, for data stored without compression, the file
-  size.  Nothing is read but metadata.
+  virtual datasets, any dataset or attribute whose claimed size (shape x item
+  size) exceeds the memory budget, datasets that exceed it together (the budget holds
+  for the whole file) or, for data stored without compression, the file size.
+  Nothing is read but metadata.
 
 Every refusal is a :class:`Refusal` (a ``ValueError``) with one line that names what is
 wrong; :mod:`brdf._hdf5` turns it into a ``BRDFFormatError`` naming the file.
@@ -207,6 +208,9 @@ def walk(f, budget: int, size: int) -> dict:
                                   f"has {size}")
             n_ds += 1
             claimed_total += claimed
+            if claimed_total > budget:
+                raise Refusal(f"its datasets claim {claimed_total} bytes in all (up to {where}), "
+                              f"more than the memory budget of {budget} bytes")
         finally:
             oid.close()
     del h5py

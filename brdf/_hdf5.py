@@ -16,8 +16,10 @@ Reading, before libhdf5 parses anything it need not:
    ``BRDF_HDF5_PROBE=always`` or ``never`` overrides the rule;
 3. every link is listed (never followed): external and soft links, external storage
    and virtual datasets are refused, as is any dataset whose claimed size exceeds the
-   memory budget (:func:`memory_budget`, 2 GiB by default, ``BRDF_MEMORY_BUDGET``) or,
-   for data stored without compression, the file size;
+   memory budget (:func:`brdf._budget.memory_budget`, ``BRDF_MEMORY_BUDGET``) or,
+   for data stored without compression, the file size, and any file whose datasets
+   claim more than the budget in all (also summed over the files a command opens:
+   :func:`brdf._budget.claim_file`);
 4. the root attributes ``format`` (``"brdf-toolkit/<kind>"``, or the name an earlier
    version wrote) and ``schema_version`` (an integer scalar, at most the reader's) are
    checked by :func:`check_format`.
@@ -49,7 +51,9 @@ from typing import Any
 import numpy as np
 
 from ._atomic import atomic_path
+from ._budget import claim_file, memory_budget, require_memory
 from ._h5walk import Refusal, superblock, walk
+from ._paths import path_kind
 from .errors import BRDFError, BRDFFileNotFoundError, BRDFFormatError, BRDFValueError
 
 __all__ = [
@@ -73,7 +77,6 @@ PROBE_TIMEOUT = 5.0  # a probe of a sound file takes 0.01-0.3 s here
 #: killed writer would leave set (files updated in place must reopen after kill -9)
 LIBVER = ("v108", "latest")
 _WALKER = Path(__file__).with_name("_h5walk.py")
-_DEFAULT_BUDGET = 2 << 30
 _probed: set = set()  # identities of files written or probed by this process
 _refused: dict = {}  # identity -> the reason its probe failed
 
@@ -96,45 +99,6 @@ def kind_of(fmt: Any) -> str | None:
     if fmt.startswith("brdf-toolkit/") and fmt[13:] in KINDS:
         return fmt[13:]
     return None
-
-
-def memory_budget() -> int:
-    """Bytes one array may take: ``BRDF_MEMORY_BUDGET`` (bytes, or with KiB/MiB/GiB), else 2 GiB."""
-    text = os.environ.get("BRDF_MEMORY_BUDGET", "").strip()
-    if not text:
-        return _DEFAULT_BUDGET
-    units = {"kib": 1 << 10, "mib": 1 << 20, "gib": 1 << 30, "tib": 1 << 40}
-    low = text.lower()
-    scale = next((v for k, v in units.items() if low.endswith(k)), 1)
-    number = low[:-3] if scale != 1 else low
-    try:
-        value = int(float(number) * scale)
-    except ValueError:
-        raise BRDFValueError(
-            f"BRDF_MEMORY_BUDGET must be a size in bytes (e.g. 4GiB); got {text!r}") from None
-    if value <= 0:
-        raise BRDFValueError(f"BRDF_MEMORY_BUDGET must be positive; got {text!r}")
-    return value
-
-
-def _gib(n: float) -> str:
-    return f"{n / 2**30:.3g} GiB"
-
-
-def require_memory(nbytes: float, argument: str, value: Any) -> None:
-    """Refuse, before allocating, work whose arrays would need more than the budget.
-
-    Raises
-    ------
-    BRDFValueError
-        ``nbytes`` exceeds :func:`memory_budget`; the message names the argument,
-        its value and the budget.
-    """
-    budget = memory_budget()
-    if not np.isfinite(nbytes) or nbytes > budget:
-        raise BRDFValueError(
-            f"{argument} {value!r} needs about {_gib(nbytes)} of memory, more than the budget "
-            f"of {_gib(budget)} (set BRDF_MEMORY_BUDGET to allow more)")
 
 
 def _label(path) -> str:
@@ -289,11 +253,13 @@ def open_untrusted(path: str | os.PathLike, kind: str | None = None, *, mode: st
     if not isinstance(path, (str, os.PathLike)):
         raise BRDFValueError(f"path must be a str or os.PathLike; got {type(path).__name__}")
     label, expected = _label(path), _expected(kind)
-    if not os.path.exists(path):
-        raise BRDFFileNotFoundError(f"path {label} does not exist (no such file; "
-                                    f"expected {expected})")
-    if os.path.isdir(path):
-        raise BRDFFormatError(f"path {label} is a folder; expected {expected}")
+    what = path_kind(path)
+    if what != "a regular file":
+        if what.startswith(("missing", "a dangling", "a symbolic-link loop")):
+            detail = "no such file" if what == "missing" else what
+            raise BRDFFileNotFoundError(f"path {label} does not exist ({detail}; "
+                                        f"expected {expected})")
+        raise BRDFFormatError(f"path {label} is {what}; expected {expected}")
     budget = memory_budget() if budget is None else int(budget)
     try:
         sb = superblock(path)
@@ -319,7 +285,8 @@ def open_untrusted(path: str | os.PathLike, kind: str | None = None, *, mode: st
         raise BRDFFormatError(f"path {label} cannot be opened as HDF5 ({_why(exc)}); "
                               f"expected {expected}") from None
     try:
-        check_untrusted(f, kind, label, budget, sb["size"])
+        claimed = check_untrusted(f, kind, label, budget, sb["size"])
+        claim_file(key[0], label, claimed)  # the same path counts once a job
     except BaseException:
         f.close()
         raise
@@ -327,17 +294,19 @@ def open_untrusted(path: str | os.PathLike, kind: str | None = None, *, mode: st
 
 
 def check_untrusted(f, kind: str | None, label: str, budget: int | None = None,
-                    size: int | None = None) -> None:
+                    size: int | None = None) -> int:
     """Stages 3 and 4 of the module docstring on an open file (e.g. one read through a
-    file object, where the superblock check and the probe do not apply)."""
+    file object, where the superblock check and the probe do not apply); returns the
+    bytes its datasets claim in all."""
     expected = _expected(kind)
     budget = memory_budget() if budget is None else int(budget)
     if size is None:
         size = int(f.id.get_filesize())
     try:
-        walk(f, budget, size)
+        claimed = walk(f, budget, size)["claimed"]
         if kind is not None:
             check_format(f, kind, label)
+        return claimed
     except Refusal as exc:
         raise BRDFFormatError(f"path {label}: {exc}; expected {expected}") from None
     except BRDFFormatError:

@@ -34,6 +34,8 @@ import sys
 import traceback
 from collections.abc import Iterator
 
+from ..errors import BRDFError
+from ._args import check_arguments
 from ._output import add_common_flags, add_debug_flag
 
 __all__ = ["main", "build_parser", "command_names", "Parser"]
@@ -76,7 +78,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         if command is None or command == name:
             module.add_arguments(p)
             add_common_flags(p)
-        p.set_defaults(_run=module.run)
+        p.set_defaults(_run=module.run, _limits=getattr(module, "LIMITS", {}),
+                       _outputs=getattr(module, "OUTPUTS", ()),
+                       _inputs=getattr(module, "INPUTS", ()))
     parser.set_defaults(_commands=sub.choices)
     return parser
 
@@ -105,10 +109,31 @@ def _on_user_path(exc: OSError, args: argparse.Namespace) -> bool:
     return False
 
 
+def _user_path(exc: OSError, args: argparse.Namespace) -> str | None:
+    """The path the user named that ``exc`` concerns (the target, not its temporary)."""
+    names = [os.path.abspath(os.fspath(f)) for f in (exc.filename, exc.filename2)
+             if isinstance(f, (str, os.PathLike))]
+    for name in names:
+        for value in vars(args).values():
+            for v in value if isinstance(value, (list, tuple)) else (value,):
+                if not isinstance(v, (str, os.PathLike)) or not str(v):
+                    continue
+                user = os.path.abspath(os.fspath(v))
+                head, base = os.path.split(user)
+                if name == user or (os.path.dirname(name) == head
+                                    and os.path.basename(name).startswith(f".{base}.")):
+                    return os.fspath(v)
+    return None
+
+
 def _fail(args: argparse.Namespace, exc: BaseException) -> int:
     if getattr(args, "debug", False):
         traceback.print_exception(exc)
     message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    if isinstance(exc, OSError) and not isinstance(exc, BRDFError) and exc.strerror:
+        target = _user_path(exc, args)  # e.g. a save onto /proc: name the target
+        if target is not None:
+            message = f"path {target!r}: {exc.strerror}"
     print(f"brdf {args.command}: error: {message}", file=sys.stderr)
     return 1
 
@@ -127,10 +152,12 @@ def main(argv: list[str] | None = None) -> int:
             args._commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help, --version, a usage error (already printed)
         return int(exc.code or 0) if not isinstance(exc.code, str) else 1
-    from ..errors import BRDFError
+    from .._budget import job
 
     try:
-        return int(args._run(args) or 0)
+        with job():  # the files the command opens count together against the memory budget
+            check_arguments(args, args._commands[args.command])
+            return int(args._run(args) or 0)
     except BRDFError as exc:  # a user error: one clear line
         return _fail(args, exc)
     except OSError as exc:

@@ -10,6 +10,10 @@ import argparse
 from ._output import add_json_flag, add_quiet_flag, emit
 
 HELP = "export any material to Mitsuba 3 (.xml/.json); RGL/MERL/scans to store HDF5 or MERL"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"n_theta": (2, None), "n_phi": (1, None)}
+OUTPUTS = ("output",)
+INPUTS = ("input",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

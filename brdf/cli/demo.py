@@ -13,6 +13,8 @@ from ._output import add_json_flag, add_quiet_flag, emit
 
 HELP = ("run the main job (tabulate, reduce, generate, fit, estimate, render) and write "
         "its report to --out")
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"seed": (0, 2**32 - 1)}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -17,6 +17,11 @@ import json
 from ._output import add_json_flag, add_quiet_flag, emit, to_jsonable
 
 HELP = "fit analytic models to a measured BRDF; report error against run time"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"samples": (1, None), "block": (1, 2**31 - 1), "workers": (1, 4096),
+          "mcmc_steps": (1, None), "timeout": (1e-3, 1e6)}
+OUTPUTS = ("output", "plot")
+INPUTS = ("data",)
 
 _JSON_KEYS = ("model", "params", "stderr", "metrics", "fit_seconds", "eval_ns_per_sample",
               "converged", "fit_status", "message", "loss", "aic", "bic", "rmse", "rel_error",

@@ -18,6 +18,10 @@ import time
 from ._output import add_json_flag, add_quiet_flag, emit
 
 HELP = "simulate a goniometer campaign (model or table -> measurement dataset .h5)"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"seed": (0, 2**128 - 1), "fwhm": (0.0, 1000.0)}
+OUTPUTS = ("output",)
+INPUTS = ("table",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,6 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=None, help="random seed (recorded)")
     parser.add_argument("-o", "--output", default=None,
                         help="output .h5 (default datasets/generated/<model>_<plan>_seed<N>.h5)")
+    parser.add_argument("--force", action="store_true",
+                        help="let -o replace the input file (--table)")
     add_json_flag(parser)
     add_quiet_flag(parser)
 
@@ -86,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         source.description["file"] = str(args.table)
     plan = specs.plan_from_spec(args.plan, specs.parse_pairs(args.plan_param, "--plan-param"))
     noise = specs.noise_from_spec(args.noise)
-    wavelengths = specs.wavelengths_from_spec(args.wavelengths)
+    wavelengths = specs.wavelengths_from_spec(args.wavelengths, "--wavelengths")
     kw = dict(wavelengths=wavelengths, fwhm=args.fwhm if wavelengths is not None else 0.0,
               light=args.light)
     if args.ideal or args.noise.lower() == "none":

@@ -8,6 +8,10 @@ from pathlib import Path
 from ._output import add_json_flag, add_quiet_flag, emit
 
 HELP = "plot a measured material against fits: in-plane/polar lobes and renders with dE00"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"exposure": (-64.0, 64.0)}
+OUTPUTS = ("output", "spheres")
+INPUTS = ("measured", "fits")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

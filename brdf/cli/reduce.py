@@ -8,6 +8,10 @@ from ..errors import BRDFValueError
 from ._output import add_json_flag, emit
 
 HELP = "apply every symmetry reduction whose max relative error is <= --tol; save to -o"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"tol": (0.0, None)}
+OUTPUTS = ("output",)
+INPUTS = ("file",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="apply this reduction whatever its error (repeatable; instead of --tol)",
     )
     parser.add_argument("-o", "--output", required=True, help="output store file")
+    parser.add_argument("--force", action="store_true",
+                        help="let -o replace the input file (FILE)")
     add_json_flag(parser)
 
 

@@ -8,6 +8,9 @@ from pathlib import Path
 from ._output import add_json_flag, add_quiet_flag, emit
 
 HELP = "render a material on a sphere under spectral lights (EXR, PNG, JSON report)"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"exposure": (-64.0, 64.0)}
+OUTPUTS = ("output", "png", "spectral")
 
 _LIGHT_HELP = (
     "NAME[:intensity[:direction]]; NAME is any spectra light (D65, A, FL11, LED-B3, ...), "
@@ -77,9 +80,12 @@ def _number(text: str, what: str) -> float:
     from ..errors import BRDFValueError
 
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
-        raise BRDFValueError(f"{what} must be a number; got {text!r}") from None
+        value = float("nan")
+    if not abs(value) < float("inf"):  # NaN, inf, or not a number at all
+        raise BRDFValueError(f"{what} must be a finite number; got {text[:40]!r}")
+    return value
 
 
 def _vector(text: str, what: str):
@@ -121,8 +127,16 @@ def parse_light(text: str):
     intensity = _number(parts[1], f"--light {text!r} intensity") if len(parts) > 1 else 1.0
     where = parts[2] if len(parts) > 2 else "0,0,1"
     if where.startswith("p="):
-        return PointLight(spd, intensity, _vector(where[2:], f"--light {text!r} position"),
-                          name=parts[0])
+        position = _vector(where[2:], f"--light {text!r} position")
+        reach = sum(v * v for v in position) ** 0.5
+        if not reach > 1.0:  # the commands render the unit sphere at the origin
+            from ..errors import BRDFValueError
+
+            raise BRDFValueError(
+                f"--light {text!r}: the point light lies inside the rendered unit sphere "
+                f"(|p| = {reach:.3g} <= 1), so it lights no surface the camera sees; "
+                "give a position with |p| > 1")
+        return PointLight(spd, intensity, position, name=parts[0])
     return DirectionalLight(spd, intensity, _vector(where, f"--light {text!r} direction"),
                             name=parts[0])
 
@@ -159,8 +173,13 @@ def parse_grid(text: str):
     if len(parts) != 3:
         raise BRDFValueError(f"--wavelengths must be START:STOP:STEP (nm); got {text!r}")
     a, b, s = (_number(p, "--wavelengths") for p in parts)
-    if s <= 0 or b < a:
-        raise BRDFValueError(f"--wavelengths needs STOP >= START and STEP > 0; got {text!r}")
+    if not all(np.isfinite((a, b, s))) or s <= 0 or b < a:
+        raise BRDFValueError(f"--wavelengths needs finite numbers, STOP >= START and STEP > 0; "
+                             f"got {text!r}")
+    from .._budget import require_memory
+
+    count = np.floor((b - a) / s + 0.5) + 1
+    require_memory(8.0 * count, "--wavelengths", f"{text} ({count:.4g} bands)")
     return np.arange(a, b + 0.5 * s, s)
 
 

@@ -17,6 +17,12 @@ import argparse
 from ._output import add_json_flag, add_quiet_flag, emit
 
 HELP = "sample the posterior of a model's parameters with emcee (converged, or said plainly)"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"samples": (1, None), "walkers": (2, None), "ensembles": (1, None),
+          "max_steps": (1, None), "more_steps": (0, None), "nu": (1e-6, None),
+          "ess_target": (1.0, None), "seed": (0, 2**32 - 1)}
+OUTPUTS = ("output", "corner")
+INPUTS = ("data",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

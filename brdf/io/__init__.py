@@ -21,7 +21,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFTypeError
+from .._paths import require_file
+from ..errors import BRDFFormatError, BRDFTypeError
 
 __all__ = ["load", "detect_format", "FORMATS"]
 
@@ -42,9 +43,7 @@ def detect_format(path: str | os.PathLike) -> str:
     """
     if not isinstance(path, (str, os.PathLike)):
         raise BRDFTypeError(f"path must be a str or os.PathLike; got {type(path).__name__}")
-    p = Path(path)
-    if not p.is_file():
-        raise BRDFFileNotFoundError(f"path: no such file {str(p)!r}")
+    p = require_file(path)
     try:
         with open(p, "rb") as fh:
             head = fh.read(512)

@@ -27,7 +27,8 @@ import numpy as np
 from .. import geometry as geo
 from .._atomic import atomic_path
 from .._checks import as_float_array
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFValueError
+from .._paths import require_file
+from ..errors import BRDFFormatError, BRDFValueError
 from ._pairs import direction_pairs
 
 __all__ = [
@@ -229,9 +230,7 @@ def read_merl(path: str | os.PathLike) -> MERLMaterial:
         Wrong size, or dimensions other than 90 x 90 x 180 (checked before
         anything is allocated), or NaN / infinite values.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise BRDFFileNotFoundError(f"path: no such file {str(p)!r}")
+    p = require_file(path)
     size = p.stat().st_size
     try:
         fh = open(p, "rb")  # noqa: SIM115 - closed by the with below

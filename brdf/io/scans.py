@@ -30,7 +30,8 @@ import numpy as np
 
 from .. import __version__
 from .. import geometry as geo
-from ..errors import BRDFFileNotFoundError, BRDFFormatError
+from .._paths import require_file
+from ..errors import BRDFFormatError
 
 __all__ = ["read_scan", "read_scans"]
 
@@ -105,9 +106,7 @@ def read_scan(path: str | os.PathLike) -> dict:
     ------
     BRDFFileNotFoundError, BRDFFormatError
     """
-    p = Path(path)
-    if not p.is_file():
-        raise BRDFFileNotFoundError(f"path: no such file {str(p)!r}")
+    p = require_file(path)
     header, data = _parse(p)
     units = header.get("angle_units", "deg").lower()
     if units not in ("deg", "degree", "degrees", "rad", "radian", "radians"):

@@ -32,7 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from .._atomic import atomic_path
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFTypeError, BRDFValueError
+from .._paths import require_file
+from ..errors import BRDFFormatError, BRDFTypeError, BRDFValueError
 
 __all__ = [
     "MAGIC",
@@ -122,10 +123,7 @@ class _Cursor:
 def _check_path(path: str | os.PathLike) -> Path:
     if not isinstance(path, (str, os.PathLike)):
         raise BRDFTypeError(f"path must be a str or os.PathLike; got {type(path).__name__}")
-    p = Path(path)
-    if not p.is_file():
-        raise BRDFFileNotFoundError(f"path: no such file {str(p)!r}")
-    return p
+    return require_file(path)
 
 
 def is_tensor_file(path: str | os.PathLike) -> bool:

@@ -22,7 +22,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..errors import BRDFFileNotFoundError, BRDFTypeError, BRDFValueError
+from .._paths import require_file
+from ..errors import BRDFTypeError, BRDFValueError
 from .traits import Traits
 
 __all__ = ["load", "as_material", "FILE_SUFFIXES"]
@@ -89,8 +90,9 @@ def load(spec: Any, *, what: str = "material", colour_space: str | None = None):
         path, _, group = text.partition("#")
         if os.path.isfile(path) and not path.lower().endswith(".json"):
             return _load_file(Path(path), group or None, what)
-        if Path(path).suffix.lower() in FILE_SUFFIXES and Path(path).suffix.lower() != ".json":
-            raise BRDFFileNotFoundError(f"{what}: no such file {path!r}")
+        suffix = Path(path).suffix.lower()
+        if (suffix in FILE_SUFFIXES and suffix != ".json") or os.path.lexists(path):
+            require_file(path, what)  # a folder, a device, a FIFO, a link loop: say which
     from .spec import parse_material
 
     return parse_material(spec, what, colour_space)

@@ -36,7 +36,8 @@ import re
 from pathlib import Path
 from typing import Any
 
-from ..errors import BRDFFileNotFoundError, BRDFKeyError, BRDFTypeError, BRDFValueError
+from .._paths import require_file
+from ..errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 
 __all__ = ["parse_model", "parse_material", "model_dict", "split_terms", "model_of",
            "spec_text", "RGBValue"]
@@ -70,7 +71,35 @@ def _split_items(rest: str, what: str, spec: str) -> list[str]:
         raise BRDFValueError(f"{what}: unbalanced brackets in {spec!r}; expected every "
                              "'(', '[' and '{' closed")
     items.append(cur)
-    return [i.strip() for i in items if i.strip()]
+    items = [i.strip() for i in items]
+    if len(items) > 1 and not all(items):
+        raise BRDFValueError(f"{what}: empty parameter (',,' or a trailing ',') in "
+                             f"{_short(spec)}; expected key=value,key=value")
+    return [i for i in items if i]
+
+
+def _short(text: str, limit: int = 80) -> str:
+    """``repr(text)``, cut to ``limit`` characters (an error never quotes more)."""
+    shown = repr(text)
+    return shown if len(shown) <= limit else shown[: limit - 4] + "...'"
+
+
+def _finite_json(value: Any, text: str, what: str) -> Any:
+    """A JSON value with every number a finite float-representable one (1e400, 400 digits)."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    if isinstance(value, list):
+        return [_finite_json(v, text, what) for v in value]
+    if isinstance(value, dict):
+        return {k: _finite_json(v, text, what) for k, v in value.items()}
+    try:
+        ok = math.isfinite(float(value))
+    except OverflowError:
+        ok = False
+    if not ok:
+        raise BRDFValueError(f"{what}: value {_short(text)} must be a finite number "
+                             "(within +-1.8e308)")
+    return value
 
 
 def _rgb_value(text: str, what: str) -> RGBValue | None:
@@ -95,11 +124,12 @@ def _value(text: str, what: str) -> Any:
     if rgb is not None:
         return rgb
     try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        pass
+        return _finite_json(json.loads(text), text, what)
+    except ValueError as exc:  # JSONDecodeError, or more digits than int() takes
+        if isinstance(exc, BRDFValueError):
+            raise
     if text.lower() in ("nan", "inf", "-inf", "+inf", "infinity"):
-        raise BRDFValueError(f"{what}: value {text!r} must be a finite number")
+        raise BRDFValueError(f"{what}: value {_short(text)} must be a finite number")
     if os.path.isfile(text):
         import spectra
 
@@ -118,7 +148,11 @@ def _term_dict(term: str, what: str, spec: str) -> dict:
         if not eq or not key.strip():
             raise BRDFValueError(
                 f"{what}: parameter {item!r} must be key=value (in {spec!r})")
-        d[key.strip()] = _value(value.strip(), f"{what} {key.strip()}")
+        key = key.strip()
+        if key in d:
+            raise BRDFValueError(f"{what}: parameter {key!r} is given twice in {_short(spec)}; "
+                                 "give each parameter once")
+        d[key] = _value(value.strip(), f"{what} {key}")
     return d
 
 
@@ -150,9 +184,7 @@ def model_dict(spec: Any, what: str = "model") -> dict:
                     f"{what}: {text[:40]!r} is not valid JSON ({exc.msg} at character "
                     f"{exc.pos})") from None
         elif text.lower().endswith(".json"):
-            p = Path(text)
-            if not p.is_file():
-                raise BRDFFileNotFoundError(f"{what}: no such file {text!r}")
+            p = require_file(text, what)
             try:
                 d = json.loads(p.read_text(encoding="utf-8"))
             except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:

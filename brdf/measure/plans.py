@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._budget import require_memory
 from .._checks import as_directions, as_float_array, check_in_range, describe
 from ..errors import BRDFValueError
 from ..geometry import TWO_PI, spherical_to_direction, wrap_angle
@@ -37,6 +38,16 @@ __all__ = [
 ]
 
 HALF_PI = 0.5 * np.pi
+#: bytes a plan holds a geometry while it is built (directions, grid index, angle
+#: columns and their temporaries): the memory budget is checked with it before
+BYTES_PER_GEOMETRY = 256
+
+
+def _require_geometries(sizes: Mapping[str, int]) -> None:
+    """Refuse a product plan whose geometries would not fit the memory budget."""
+    n = float(np.prod([float(v) for v in sizes.values()]))
+    require_memory(BYTES_PER_GEOMETRY * n, " x ".join(sizes),
+                   " x ".join(str(int(v)) for v in sizes.values()) + f" = {n:.4g} geometries")
 
 
 def _angles(value: Any, name: str, lo: float, hi: float, hi_open: bool = True) -> np.ndarray:
@@ -177,6 +188,7 @@ class Plan:
         if x.size == 0 or y.size == 0:
             raise BRDFValueError("at_positions needs at least one x and one y")
         n = len(self)
+        _require_geometries({"x": x.size, "y": y.size, "geometries": n})
         ix, iy, k = np.meshgrid(np.arange(x.size), np.arange(y.size), np.arange(n), indexing="ij")
         k = k.ravel()
         pos = np.stack([x[ix.ravel()], y[iy.ravel()]], axis=1)
@@ -193,6 +205,7 @@ class Plan:
 
 def _product(kind: str, params: dict, axes: dict[str, np.ndarray], exposure: Any) -> Plan:
     names = list(axes)
+    _require_geometries({k: len(v) for k, v in axes.items()})
     idx = np.stack([g.ravel() for g in np.meshgrid(
         *[np.arange(len(axes[k])) for k in names], indexing="ij")], axis=1)
     val = {k: axes[k][idx[:, j]] for j, k in enumerate(names)}
@@ -236,6 +249,7 @@ def in_plane(theta_i: Any, theta_o: Any, *, exposure: Any = None) -> Plan:
     to = _angles(theta_o, "theta_o", -HALF_PI, HALF_PI)
     if to.min() <= -HALF_PI:
         raise BRDFValueError(f"theta_o must lie in (-pi/2, pi/2); got {to.min()!r}")
+    _require_geometries({"theta_i": ti.size, "theta_o": to.size})
     ii, oo = np.meshgrid(np.arange(ti.size), np.arange(to.size), indexing="ij")
     t_i, t_o = ti[ii.ravel()], to[oo.ravel()]
     phi_o = np.where(t_o >= 0, np.pi, 0.0)
@@ -289,6 +303,7 @@ def fibonacci(n_wi: int, n_wo: int, *, theta_max: float = np.deg2rad(80.0),
     check_in_range(theta_max, "theta_max", 0.0, HALF_PI, lo_open=True)
     if measure not in ("solid_angle", "projected"):
         raise BRDFValueError(f"measure must be 'solid_angle' or 'projected'; got {measure!r}")
+    _require_geometries({"n_wi": n_wi, "n_wo": n_wo})
     di, do = _fibonacci_dirs(int(n_wi), theta_max, measure), _fibonacci_dirs(int(n_wo),
                                                                               theta_max, measure)
     ii, oo = np.meshgrid(np.arange(n_wi), np.arange(n_wo), indexing="ij")

@@ -27,8 +27,10 @@ from typing import Any
 
 import numpy as np
 
+from .._budget import require_memory
 from .._checks import check_in_range
-from ..errors import BRDFFileNotFoundError, BRDFValueError
+from .._paths import require_file
+from ..errors import BRDFValueError
 from . import plans
 from .noise import NoiseModel
 
@@ -48,19 +50,27 @@ _DEFAULTS = {
 def parse_list(text: str, name: str) -> np.ndarray:
     """``"0,30,60"`` or ``"start:stop:step"`` (inclusive) -> float array."""
     text = str(text).strip()
+    shown = repr(text) if len(text) <= 60 else repr(text[:57] + "...")
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
-            if len(parts) != 3 or parts[2] == 0 or (parts[1] - parts[0]) / parts[2] < 0:
+            if (len(parts) != 3 or not all(np.isfinite(parts)) or parts[2] == 0
+                    or (parts[1] - parts[0]) / parts[2] < 0):
                 raise ValueError
             start, stop, step = parts
-            n = int(np.floor((stop - start) / step + 1e-9)) + 1
-            return start + step * np.arange(n)
-        return np.array([float(p) for p in text.split(",") if p.strip()])
-    except ValueError:
+            count = np.floor((stop - start) / step + 1e-9) + 1
+            require_memory(8.0 * count, name, f"{text} ({count:.4g} values)")
+            return start + step * np.arange(int(count))
+        out = np.array([float(p) for p in text.split(",") if p.strip()])
+        if not np.all(np.isfinite(out)):
+            raise ValueError
+        return out
+    except ValueError as exc:
+        if isinstance(exc, BRDFValueError):
+            raise
         raise BRDFValueError(
-            f"{name} must be a list 'a,b,c' or a range 'start:stop:step' (step towards stop); "
-            f"got {text!r}"
+            f"{name} must be a list 'a,b,c' of finite numbers or a range 'start:stop:step' "
+            f"(step towards stop); got {shown}"
         ) from None
 
 
@@ -94,13 +104,17 @@ def parse_pairs(items: list[str] | None, what: str) -> dict[str, str]:
 
 
 def _csv(path: str, columns: int, name: str) -> np.ndarray:
-    p = Path(path)
-    if not p.is_file():
-        raise BRDFFileNotFoundError(f"{name} file {path!r} does not exist")
+    p = Path(require_file(path, f"{name} file"))
     try:
         arr = np.loadtxt(p, delimiter=",", ndmin=2, comments="#")
-    except ValueError as exc:
-        raise BRDFValueError(f"{name} file {path!r}: not a numeric CSV ({exc})") from exc
+    except (ValueError, UnicodeDecodeError):
+        # numpy's message quotes the offending field: never echo the file's content
+        raise BRDFValueError(f"{name} file {path!r} is not a numeric CSV of {columns} "
+                             "columns (comma-separated numbers, '#' comments)") from None
+    except OSError as exc:
+        raise BRDFValueError(f"{name} file {path!r} cannot be read ({exc.strerror})") from None
+    if arr.size and not np.all(np.isfinite(arr)):
+        raise BRDFValueError(f"{name} file {path!r} holds NaN or infinite values")
     if arr.shape[1] != columns:
         raise BRDFValueError(f"{name} file {path!r} needs {columns} columns; got {arr.shape[1]}")
     return arr
@@ -163,11 +177,14 @@ def plan_from_spec(kind: str, params: Mapping[str, str] | None = None) -> plans.
     return plan
 
 
-def wavelengths_from_spec(text: str | None) -> np.ndarray | None:
-    """``"400:700:10"`` / ``"450,550"`` -> array; ``"none"``/``"broadband"`` -> None."""
+def wavelengths_from_spec(text: str | None, what: str = "wavelengths") -> np.ndarray | None:
+    """``"400:700:10"`` / ``"450,550"`` -> array; ``"none"``/``"broadband"`` -> None.
+
+    ``what`` names the argument in errors (``"--wavelengths"`` on the command line).
+    """
     if text is None or str(text).lower() in ("none", "broadband", "grey", "gray"):
         return None
-    return parse_list(text, "wavelengths")
+    return parse_list(text, what)
 
 
 def noise_from_spec(text: str | None) -> NoiseModel:

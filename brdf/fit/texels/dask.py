@@ -64,9 +64,17 @@ def connect(address: Any, timeout: float = 10.0):
         return distributed.Client(address, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise BRDFValueError(
-            f"scheduler {address!r}: no dask scheduler answered within {timeout:g} s ({exc}); "
+            f"scheduler {address!r}: no dask scheduler answered within {timeout:g} s "
+            f"({str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__}); "
             "give the address of a running `dask scheduler` (tcp://host:8786) or leave "
             "scheduler unset for the local process pool") from exc
+    except (MemoryError, TypeError, KeyError, IndexError, EOFError) as exc:
+        # something answered, but not in dask's protocol: its bytes read as frame
+        # lengths give "Unable to allocate 3.07 EiB" (a server replying "HTTP/1.1 400")
+        raise BRDFValueError(
+            f"scheduler {address!r} answered, but not as a dask scheduler "
+            f"({type(exc).__name__}); give the address of a running `dask scheduler` "
+            "(tcp://host:8786)") from exc
 
 
 def check_scheduler(scheduler: Any) -> None:
