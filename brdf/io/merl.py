@@ -285,9 +285,25 @@ def write_merl(path: str | os.PathLike, material) -> None:
         fh.write(np.ascontiguousarray(raw, dtype="<f8").tobytes())
 
 
+def _rgb_eval(material, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+    """``material.eval`` as (N, 3): RGB as it is, grey copied to the three channels."""
+    v = np.asarray(material.eval(wi, wo), dtype=float)
+    if v.shape == (wi.shape[0],):
+        return np.repeat(v[:, None], 3, axis=1)
+    if v.shape != (wi.shape[0], 3):
+        raise BRDFValueError(
+            f"material must evaluate to RGB (N, 3) or grey (N,) values for MERL; "
+            f"{type(material).__name__}.eval gives shape {v.shape[1:] or '()'} per pair "
+            "(a spectral material: convert it to RGB first)")
+    return v
+
+
 def merl_from_material(material, *, block: int = 1 << 16, progress: bool | None = None
                        ) -> MERLMaterial:
     """Sample any RGB material (``eval(wi, wo)`` -> (N, 3)) at the MERL cell centres.
+
+    A grey material (``eval`` -> (N,)) is copied to the three channels; any other
+    shape raises :class:`~brdf.errors.BRDFValueError`.
 
     Cells whose centre puts wi or wo below the horizon are marked unmeasured
     (stored -1, as in the MERL files).  Negative values of the material (RGL
@@ -312,6 +328,6 @@ def merl_from_material(material, *, block: int = 1 << 16, progress: bool | None 
         ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
         vals = np.full((flat.size, 3), -1.0)
         if ok.any():
-            vals[ok] = np.maximum(material.eval(wi[ok], wo[ok]), 0.0) / MERL_SCALES
+            vals[ok] = np.maximum(_rgb_eval(material, wi[ok], wo[ok]), 0.0) / MERL_SCALES
         raw[:, flat] = vals.T
     return MERLMaterial(raw.reshape((3,) + MERL_SHAPE))

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import as_float_array
+from .._checks import as_float_array, describe
 from ..errors import BRDFFormatError, BRDFValueError
 from ._marginal2d import Marginal2D
 from ._pairs import direction_pairs
@@ -40,7 +40,7 @@ _COS_FLOOR = 1e-12  # cos θo below this is clamped when dividing f_r·cos θo b
 
 def _shape_error(path, name, arr, expected) -> BRDFFormatError:
     return BRDFFormatError(
-        f"RGL file {path}: field {name!r} has shape {arr.shape}, dtype {arr.dtype}; "
+        f"RGL file {path}: field {describe(name)} has shape {arr.shape}, dtype {arr.dtype}; "
         f"expected {expected}"
     )
 
@@ -51,7 +51,7 @@ def _validate(path: Path, f: dict[str, np.ndarray]) -> None:
     if "rgb" not in f and not ("spectra" in f and "wavelengths" in f):
         raise BRDFFormatError(
             f"RGL file {path}: neither an 'rgb' field nor 'spectra' + 'wavelengths'; "
-            f"it holds {sorted(f)}"
+            f"it holds {describe(sorted(f), 80)}"
         )
     missing = [n for n in need if n not in f]
     if missing:

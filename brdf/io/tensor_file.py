@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .._atomic import atomic_path
+from .._checks import describe
 from .._paths import require_file
 from ..errors import BRDFFormatError, BRDFTypeError, BRDFValueError
 
@@ -188,22 +189,22 @@ def read_header(path: str | os.PathLike) -> tuple[tuple[int, int], dict[str, Fie
                 name = raw.decode("utf-8")
             except UnicodeDecodeError as exc:
                 raise BRDFFormatError(
-                    f"tensor file {p}: field {k} has a name that is not UTF-8: {raw!r}"
+                    f"tensor file {p}: field {k} has a name that is not UTF-8: {describe(raw)}"
                 ) from exc
-            ndim, code, offset = cur.take("<HBQ", f"the descriptor of field {name!r}")
+            ndim, code, offset = cur.take("<HBQ", f"the descriptor of field {describe(name)}")
             if code not in DTYPE_CODES:
                 raise BRDFFormatError(
-                    f"tensor file {p}: field {name!r} has unknown dtype code {code}; "
+                    f"tensor file {p}: field {describe(name)} has unknown dtype code {code}; "
                     f"expected one of {sorted(DTYPE_CODES)}"
                 )
             if ndim > _MAX_NDIM:
                 raise BRDFFormatError(
-                    f"tensor file {p}: field {name!r} claims {ndim} dimensions; "
+                    f"tensor file {p}: field {describe(name)} claims {ndim} dimensions; "
                     f"expected at most {_MAX_NDIM}"
                 )
-            shape = cur.take(f"<{ndim}Q", f"the shape of field {name!r}") if ndim else ()
+            shape = cur.take(f"<{ndim}Q", f"the shape of field {describe(name)}") if ndim else ()
             if name in fields:
-                raise BRDFFormatError(f"tensor file {p}: duplicate field name {name!r}")
+                raise BRDFFormatError(f"tensor file {p}: duplicate field name {describe(name)}")
             info = FieldInfo(name, DTYPE_CODES[code], tuple(int(s) for s in shape), int(offset))
             fields[name] = info
         header_end = cur.pos
@@ -213,7 +214,7 @@ def read_header(path: str | os.PathLike) -> tuple[tuple[int, int], dict[str, Fie
             continue
         if info.offset < header_end or info.offset + nbytes > size:
             raise BRDFFormatError(
-                f"tensor file {p}: field {info.name!r} (shape {info.shape}, "
+                f"tensor file {p}: field {describe(info.name)} (shape {info.shape}, "
                 f"{info.dtype.name}) needs bytes [{info.offset}, {info.offset + nbytes}) but "
                 f"the payload area is [{header_end}, {size}): truncated file or corrupt header"
             )
@@ -255,7 +256,7 @@ def read_tensor_file(
     missing = [n for n in wanted if n not in fields]
     if missing:
         raise BRDFFormatError(
-            f"tensor file {path}: missing field(s) {missing}; it holds {list(fields)}"
+            f"tensor file {path}: missing field(s) {missing}; it holds {describe(list(fields), 80)}"
         )
     out: dict[str, np.ndarray] = {}
     with open(path, "rb") as fh:
@@ -267,7 +268,7 @@ def read_tensor_file(
                 got = fh.readinto(memoryview(arr.reshape(-1)).cast("B"))
                 if got != arr.nbytes:  # the file shrank between stat and read
                     raise BRDFFormatError(
-                        f"tensor file {path}: field {name!r} truncated ({got} of "
+                        f"tensor file {path}: field {describe(name)} truncated ({got} of "
                         f"{arr.nbytes} bytes)"
                     )
             out[name] = arr.astype(arr.dtype.newbyteorder("="), copy=False)
@@ -311,7 +312,8 @@ def write_tensor_file(
         code = _CODE_OF.get(key)
         if code is None:
             raise BRDFTypeError(
-                f"fields[{name!r}] has dtype {arr.dtype}, which a tensor file cannot store; "
+                f"fields[{describe(name)}] has dtype {arr.dtype}, which a tensor file cannot "
+                "store; "
                 "expected one of u8 i8 u16 i16 u32 i32 u64 i64 f16 f32 f64"
             )
         encoded = name.encode("utf-8")

@@ -153,8 +153,13 @@ class Dataset:
                     f"sigma must have the shape of values {self.values.shape}; "
                     f"got {self.sigma.shape}"
                 )
-            if np.any(np.isnan(self.sigma)) or np.any(self.sigma < 0):
-                raise BRDFValueError("sigma must be >= 0 (or +inf for ignored samples), not NaN")
+            bad = np.isnan(self.sigma) | (self.sigma < 0)
+            if np.any(bad):
+                first = tuple(int(i) for i in np.argwhere(bad)[0])
+                raise BRDFValueError(
+                    f"sigma must be >= 0 (or +inf for ignored samples); {int(bad.sum())} "
+                    f"value(s) are negative or NaN, the first {float(self.sigma[first])!r} at "
+                    f"index {first}")
         self.positions = None
         if positions is not None:
             self.positions = as_float_array(positions, "positions")

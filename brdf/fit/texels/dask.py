@@ -60,8 +60,14 @@ def connect(address: Any, timeout: float = 10.0):
 
     if isinstance(address, distributed.Client):
         return address
+    client = distributed.Client.__new__(distributed.Client)
     try:
-        return distributed.Client(address, timeout=timeout, set_as_default=False)
+        try:
+            client.__init__(address, timeout=timeout, set_as_default=False)
+        except BaseException:
+            _abandon(client)
+            raise
+        return client
     except (OSError, TimeoutError, ValueError) as exc:
         raise BRDFValueError(
             f"scheduler {address!r}: no dask scheduler answered within {timeout:g} s "
@@ -75,6 +81,17 @@ def connect(address: Any, timeout: float = 10.0):
             f"scheduler {address!r} answered, but not as a dask scheduler "
             f"({type(exc).__name__}); give the address of a running `dask scheduler` "
             "(tcp://host:8786)") from exc
+
+
+def _abandon(client) -> None:
+    """Stop a ``Client`` whose constructor failed, so that its ``__del__`` does not try to
+    close a connection that never opened (a second timeout and a traceback at exit)."""
+    import contextlib
+
+    with contextlib.suppress(Exception):
+        client._loop_runner.stop()
+    with contextlib.suppress(Exception):
+        client.status = "closed"
 
 
 def check_scheduler(scheduler: Any) -> None:
