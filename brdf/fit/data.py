@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from .._checks import as_directions, as_float_array, describe
-from ..errors import BRDFFileNotFoundError, BRDFTypeError, BRDFValueError
+from .._paths import require_file
+from ..errors import BRDFTypeError, BRDFValueError
 
 __all__ = ["FitData", "as_fit_data", "NAN_POLICIES"]
 
@@ -141,8 +142,7 @@ def _open_path(path: Path, n_samples: int) -> Any:
     """The data a file holds, the file recognised by its content (one detector)."""
     from .. import io
 
-    if not path.exists():
-        raise BRDFFileNotFoundError(f"data file {str(path)!r} does not exist")
+    require_file(path, "data file")  # a folder, a FIFO, a link loop: said for what it is
     kind = io.detect_format(path)
     if kind in ("fit", "maps"):
         raise BRDFValueError(

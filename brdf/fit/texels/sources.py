@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from ..._checks import describe
-from ...errors import BRDFFileNotFoundError, BRDFFormatError, BRDFTypeError, BRDFValueError
+from ..._paths import require_file
+from ...errors import BRDFFormatError, BRDFTypeError, BRDFValueError
 
 __all__ = ["TexelSource", "BlockSpec", "open_texels"]
 
@@ -339,8 +340,7 @@ def open_texels(data: Any) -> TexelSource:
     """
     if isinstance(data, (str, os.PathLike)):
         path = Path(data)
-        if not path.is_file():
-            raise BRDFFileNotFoundError(f"data file {str(path)!r} does not exist")
+        require_file(path, "data file")  # a folder, a FIFO, a link loop: said for what it is
         return _from_file(path)
     if hasattr(data, "axes") and hasattr(data, "axis_set") and not hasattr(data, "wi"):
         return _from_table(data, None)
