@@ -45,15 +45,18 @@ def _check_limit(value, flag: str, lo, hi) -> None:
         raise BRDFValueError(f"{flag} must be a finite number; got {value!r}")
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         def num(x) -> str:
-            return repr(x) if len(repr(x)) <= 24 else f"{x:.4g}"
+            return f"{x:g}" if isinstance(x, float) else (
+                str(x) if len(str(x)) <= 24 else f"{x:.4g}")
 
-        if lo is not None and hi is not None:
-            expected = f"in [{num(lo)}, {num(hi)}]"
+        if isinstance(value, int) and lo == 1:
+            expected = "a positive integer" + ("" if hi is None else f" (at most {num(hi)})")
         else:
-            expected = f">= {num(lo)}" if lo is not None else f"<= {num(hi)}"
-        shown = num(value)
-        kind = "an integer" if isinstance(value, int) else "a number"
-        raise BRDFValueError(f"{flag} must be {kind} {expected}; got {shown}")
+            kind = "an integer " if isinstance(value, int) else ""
+            if lo is not None and hi is not None:
+                expected = f"{kind}in [{num(lo)}, {num(hi)}]"
+            else:
+                expected = f"{kind}>= {num(lo)}" if lo is not None else f"{kind}<= {num(hi)}"
+        raise BRDFValueError(f"{flag} must be {expected}; got {num(value)}")
 
 
 def _same_file(a: str, b: str) -> bool:

@@ -120,7 +120,11 @@ def test_oserror_on_a_user_path_is_one_line(monkeypatch, capsys, tmp_path):
         _raising(monkeypatch, FileNotFoundError(errno.ENOENT, "No such file or directory",
                                                 str(name)))
         assert cli.main(["info", str(target)]) == 1
-        assert str(name) in _one_error_line(capsys.readouterr().err, "info")
+        line = _one_error_line(capsys.readouterr().err, "info")
+        if name.name.startswith("."):  # an atomic save's temporary: the target is named
+            assert str(target) in line and name.name not in line
+        else:
+            assert str(name) in line
     _raising(monkeypatch, PermissionError(errno.EACCES, "Permission denied",
                                           str(tmp_path / "out" / "bench.json")), "bench")
     assert cli.main(["bench", "--out", str(tmp_path / "out")]) == 1
