@@ -21,12 +21,14 @@ WORKER = Path(__file__).with_name("_worker.py")
 class Worker:
     """One reader process under a time and address-space limit, restarted on need."""
 
-    def __init__(self, code_root: str | Path, timeout: float = 10.0, budget: int = 2 << 30):
+    def __init__(self, code_root: str | Path, timeout: float = 10.0, budget: int = 2 << 30,
+                 env: dict | None = None):
         self.root, self.timeout, self.budget = str(code_root), float(timeout), int(budget)
+        self.env = dict(env or {})  # extra environment of the worker (BRDF_MEMORY_BUDGET)
         self.proc: subprocess.Popen | None = None
 
     def _start(self) -> None:
-        env = dict(os.environ, PYTHONPATH=self.root, PYTHONHASHSEED="0")
+        env = dict(os.environ, PYTHONPATH=self.root, PYTHONHASHSEED="0", **self.env)
         self.proc = subprocess.Popen(
             [sys.executable, str(WORKER), str(self.budget)], cwd=self.root, env=env,
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,

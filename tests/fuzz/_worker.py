@@ -127,8 +127,27 @@ def r_info(p):
     return []
 
 
+def r_cli(p):
+    """``p``: a JSON list, the arguments of one ``brdf`` command line (argument bombs).
+
+    Exit 1 with exactly one stderr line and no traceback is a refusal; exit 0 is a run;
+    anything else (a traceback, several lines, another status) is an exception.
+    """
+    from brdf.cli import main
+
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        rc = main(json.loads(p))
+    lines = [ln for ln in err.getvalue().splitlines() if ln.strip()]
+    if rc == 1 and len(lines) == 1 and "Traceback" not in lines[0]:
+        raise _CliUserError(lines[0])
+    if rc not in (0, 3) or "Traceback" in err.getvalue():
+        raise RuntimeError(f"exit {rc}; stderr: {err.getvalue()[-600:]}")
+    return []
+
+
 class _CliUserError(Exception):
-    """``brdf info`` printed one line and exited 1."""
+    """``brdf CMD`` printed one line and exited 1."""
 
 
 READERS = {k[2:]: v for k, v in dict(globals()).items() if k.startswith("r_")}
@@ -145,7 +164,8 @@ def main() -> None:
     except ImportError:
         chains_mod = "brdf.fit.chains"
     for mod in ("brdf.store", "brdf.measure", "brdf.fit.result", chains_mod, "brdf.cli",
-                "brdf.io.rgl", "brdf.io.merl", "brdf.io.scans", "brdf.render.images"):
+                "brdf.io.rgl", "brdf.io.merl", "brdf.io.scans", "brdf.render.images",
+                "brdf.render", "brdf.measure.specs"):
         __import__(mod)
     with open("/proc/self/status") as fh:
         vm = next(int(x.split()[1]) * 1024 for x in fh if x.startswith("VmSize:"))
