@@ -209,8 +209,9 @@ def walk(f, budget: int, size: int) -> dict:
             n_ds += 1
             claimed_total += claimed
             if claimed_total > budget:
-                raise Refusal(f"its datasets claim {claimed_total} bytes in all (up to {where}), "
-                              f"more than the memory budget of {budget} bytes")
+                raise Refusal(f"its datasets claim {claimed_total} bytes "
+                              f"({claimed_total / 2**30:.3g} GiB) in all (counted up to {where}), "
+                              f"more than the memory budget of {budget / 2**30:.3g} GiB")
         finally:
             oid.close()
     del h5py
