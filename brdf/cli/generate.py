@@ -99,6 +99,12 @@ def run(args: argparse.Namespace) -> int:
         kw.update(arm_jitter=0.0, sample_jitter=0.0)
     if args.ideal:
         kw.update(source_half_angle=0.0, detector_half_angle=0.0)
+    from .._budget import require_memory
+
+    bands = 1 if wavelengths is None else int(wavelengths.size)
+    # values, sigma and the noise model's temporaries: about eight float64 per sample and band
+    require_memory(64.0 * len(plan) * bands, "--plan-param x --wavelengths",
+                   f"{len(plan)} geometries x {bands} bands")
     instrument = measure.Instrument(**kw)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", BRDFWarning)

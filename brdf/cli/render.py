@@ -179,7 +179,8 @@ def parse_grid(text: str):
     from .._budget import require_memory
 
     count = np.floor((b - a) / s + 0.5) + 1
-    require_memory(8.0 * count, "--wavelengths", f"{text} ({count:.4g} bands)")
+    # the colour weights interpolate through an L x L matrix (spectra.weights.interp_matrix)
+    require_memory(8.0 * count * count, "--wavelengths", f"{text} ({count:.4g} bands)")
     return np.arange(a, b + 0.5 * s, s)
 
 

@@ -84,6 +84,14 @@ def run(args: argparse.Namespace) -> int:
     from ..fit import as_fit_data
     from ..fit.bayes import sample
 
+    from .._budget import require_memory
+
+    # emcee keeps every stored step: steps x walkers x ensembles x (dims + log-prob) x 8
+    # bytes, here with one dimension (a lower bound) so the check never refuses a real run
+    steps = args.max_steps + args.more_steps
+    require_memory(16.0 * steps * args.walkers * args.ensembles,
+                   "--max-steps x --walkers x --ensembles",
+                   f"{steps} x {args.walkers} x {args.ensembles}")
     model, fixed = model_of(args)
     post = sample(
         model, as_fit_data(args.data, n_samples=args.samples), fixed=fixed,

@@ -3,7 +3,7 @@
 Each case is one ``brdf`` command line whose numbers Hypothesis draws from hostile
 ranges (steps down to 1e-300, NaN and inf, 400-digit values, integers beyond 64 bits,
 negative counts), run in a worker process (``_runner.Worker``: 60 s, 1 GiB of address
-space, ``BRDF_MEMORY_BUDGET=256MiB``).  The only acceptable outcomes are a successful
+space, ``BRDF_MEMORY_BUDGET=64MiB``).  The only acceptable outcomes are a successful
 run or exit 1 with exactly one line on stderr; where every drawn value is invalid
 (``MUST_REFUSE``), only the line.  A budget check missing in front of an allocation
 shows here as a MemoryError (the address-space cap) or a hang, not as a machine
@@ -67,6 +67,10 @@ TEMPLATES = {
     "spots": (tiny_steps, lambda v, d: _gen("--wavelengths", "550", "--plan-param",
                                             f"x=0:1:{v}", "--plan-param", f"y=0:1:{v}",
                                             "-o", f"{d}/o.h5")),
+    "samples-x-bands": (st.tuples(st.floats(0.05, 20.0).map(repr), tiny_steps),
+                        lambda v, d: _gen("--plan-param", f"theta_o=0:80:{v[0]}",
+                                          "--wavelengths", f"400:700:{v[1]}",
+                                          "-o", f"{d}/o.h5")),
     "render-wavelengths": (st.one_of(tiny_steps, numbers),
                            lambda v, d: _render("--wavelengths", f"380:780:{v}",
                                                 "-o", f"{d}/o.exr")),
@@ -96,7 +100,7 @@ MUST_REFUSE = {"texel-block", "texel-workers", "texel-timeout", "demo-seed"}
 
 @pytest.fixture(scope="module")
 def worker():
-    w = Worker(ROOT, timeout=60.0, budget=1 << 30, env={"BRDF_MEMORY_BUDGET": "256MiB"})
+    w = Worker(ROOT, timeout=60.0, budget=1 << 30, env={"BRDF_MEMORY_BUDGET": "64MiB"})
     yield w
     w.close()
 

@@ -73,7 +73,12 @@ ARGUMENT_BOMBS = [
     ("generate-wavelengths", lambda t: _gen("--wavelengths", "400:700:1e-9", "-o", t / "o.h5"),
      ("--wavelengths", "400:700:1e-9", "TiB")),
     ("render-wavelengths", lambda t: _render(t, "--wavelengths", "380:780:0.0000001"),
-     ("--wavelengths", "GiB")),
+     ("--wavelengths", "4e+09 bands", "TiB")),
+    ("render-bands-squared", lambda t: _render(t, "--wavelengths", "380:780:0.05"),
+     ("--wavelengths", "8001 bands", "488 MiB")),  # colour weights: an L x L matrix
+    ("samples-x-bands", lambda t: _gen("--plan-param", "theta_o=0:80:1", "--wavelengths",
+                                       "400:700:0.1", "-o", t / "o.h5"),
+     ("--plan-param x --wavelengths", "4860 geometries x 3001 bands")),
     ("render-size", lambda t: _render(t, "--size", "100000x100000"), ("size", "100000x100000")),
     ("fibonacci", lambda t: _gen("--plan", "fibonacci", "--plan-param", "n_wi=100000",
                                  "--plan-param", "n_wo=100000", "-o", t / "o.h5"),
