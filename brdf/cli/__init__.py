@@ -93,10 +93,11 @@ def _argument_paths(args: argparse.Namespace) -> Iterator[str]:
                 yield os.path.abspath(os.fspath(v))
 
 
-def _on_user_path(exc: OSError, args: argparse.Namespace) -> bool:
-    """Whether ``exc`` concerns a path the user named: the path itself, a file in a
-    folder the user named, a parent folder of the path, or the temporary sibling
-    ``.NAME.*`` of an atomic save (:func:`brdf._atomic.atomic_path`)."""
+def _on_user_path(exc: OSError, args: argparse.Namespace) -> str | None:
+    """The path the user named that ``exc`` concerns, or None: the path itself, a file in
+    a folder the user named, a parent folder of the path, or the temporary sibling
+    ``.NAME.*`` of an atomic save (:func:`brdf._atomic.atomic_path`; then the target,
+    which is what the user knows, is returned)."""
     names = [os.path.abspath(os.fspath(f)) for f in (exc.filename, exc.filename2)
              if isinstance(f, (str, os.PathLike))]
     for name in names:
@@ -105,24 +106,7 @@ def _on_user_path(exc: OSError, args: argparse.Namespace) -> bool:
             if (name == user or name.startswith(user + os.sep) or user.startswith(name + os.sep)
                     or (os.path.dirname(name) == head
                         and os.path.basename(name).startswith(f".{base}."))):
-                return True
-    return False
-
-
-def _user_path(exc: OSError, args: argparse.Namespace) -> str | None:
-    """The path the user named that ``exc`` concerns (the target, not its temporary)."""
-    names = [os.path.abspath(os.fspath(f)) for f in (exc.filename, exc.filename2)
-             if isinstance(f, (str, os.PathLike))]
-    for name in names:
-        for value in vars(args).values():
-            for v in value if isinstance(value, (list, tuple)) else (value,):
-                if not isinstance(v, (str, os.PathLike)) or not str(v):
-                    continue
-                user = os.path.abspath(os.fspath(v))
-                head, base = os.path.split(user)
-                if name == user or (os.path.dirname(name) == head
-                                    and os.path.basename(name).startswith(f".{base}.")):
-                    return os.fspath(v)
+                return user if os.path.basename(name).startswith(f".{base}.") else name
     return None
 
 
@@ -131,7 +115,7 @@ def _fail(args: argparse.Namespace, exc: BaseException) -> int:
         traceback.print_exception(exc)
     message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
     if isinstance(exc, OSError) and not isinstance(exc, BRDFError) and exc.strerror:
-        target = _user_path(exc, args)  # e.g. a save onto /proc: name the target
+        target = _on_user_path(exc, args)  # e.g. a save onto /proc: name the target
         if target is not None:
             message = f"path {target!r}: {exc.strerror}"
     print(f"brdf {args.command}: error: {message}", file=sys.stderr)
@@ -161,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     except BRDFError as exc:  # a user error: one clear line
         return _fail(args, exc)
     except OSError as exc:
-        if _on_user_path(exc, args):  # e.g. a folder that does not exist, a full disk
+        if _on_user_path(exc, args) is not None:  # e.g. a missing folder, a full disk
             return _fail(args, exc)
         raise  # a bug is a bug: the traceback shows
     except KeyboardInterrupt:

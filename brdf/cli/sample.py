@@ -81,10 +81,9 @@ def model_of(args: argparse.Namespace) -> tuple:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._budget import require_memory
     from ..fit import as_fit_data
     from ..fit.bayes import sample
-
-    from .._budget import require_memory
 
     # emcee keeps every stored step: steps x walkers x ensembles x (dims + log-prob) x 8
     # bytes, here with one dimension (a lower bound) so the check never refuses a real run
