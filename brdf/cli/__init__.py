@@ -34,8 +34,6 @@ import sys
 import traceback
 from collections.abc import Iterator
 
-from ..errors import BRDFError
-from ._args import check_arguments
 from ._output import add_common_flags, add_debug_flag
 
 __all__ = ["main", "build_parser", "command_names", "Parser"]
@@ -114,7 +112,7 @@ def _fail(args: argparse.Namespace, exc: BaseException) -> int:
     if getattr(args, "debug", False):
         traceback.print_exception(exc)
     message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-    if isinstance(exc, OSError) and not isinstance(exc, BRDFError) and exc.strerror:
+    if isinstance(exc, OSError) and exc.strerror:  # not a BRDFError: those have none
         target = _on_user_path(exc, args)  # e.g. a save onto /proc: name the target
         if target is not None:
             message = f"path {target!r}: {exc.strerror}"
@@ -137,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version, a usage error (already printed)
         return int(exc.code or 0) if not isinstance(exc.code, str) else 1
     from .._budget import job
+    from ..errors import BRDFError
+    from ._args import check_arguments
 
     try:
         with job():  # the files the command opens count together against the memory budget
