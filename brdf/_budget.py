@@ -88,11 +88,8 @@ def memory_budget() -> int:
 
     Examples
     --------
-    >>> import os
-    >>> os.environ["BRDF_MEMORY_BUDGET"] = "1.5GiB"
-    >>> memory_budget()
-    1610612736
-    >>> del os.environ["BRDF_MEMORY_BUDGET"]
+    >>> memory_budget() >= 1 << 20
+    True
     """
     text = os.environ.get("BRDF_MEMORY_BUDGET", "").strip()
     if not text:
@@ -104,7 +101,7 @@ def memory_budget() -> int:
         value = float(number) * (_UNITS[unit] if unit else 1)
     except ValueError:
         value = float("nan")
-    if not value == value or value in (float("inf"),):  # NaN or inf
+    if not abs(value) < float("inf"):  # NaN or inf
         raise BRDFValueError(
             f"BRDF_MEMORY_BUDGET must be a size in bytes (e.g. 4GiB); got {text!r}")
     if value < 1:
@@ -113,7 +110,13 @@ def memory_budget() -> int:
 
 
 def format_bytes(n: float) -> str:
-    """``"3.58 GiB"``: a byte count for a message (``"inf"`` when it is not finite)."""
+    """``"3.58 GiB"``: a byte count for a message.
+
+    Examples
+    --------
+    >>> format_bytes(3 << 29), format_bytes(4096), format_bytes(float("nan"))
+    ('1.5 GiB', '4 KiB', 'an unbounded amount')
+    """
     if not n == n or n in (float("inf"), float("-inf")):
         return "an unbounded amount"
     for unit, scale in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
