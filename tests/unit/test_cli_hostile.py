@@ -140,9 +140,17 @@ def test_memory_budget_parsing_and_default(monkeypatch):
         with pytest.raises(BRDFValueError, match="BRDF_MEMORY_BUDGET"):
             _budget.memory_budget()
     monkeypatch.delenv("BRDF_MEMORY_BUDGET")
-    avail = _budget._available()
-    if avail is not None:  # a quarter of what /proc/meminfo (or the cgroup) says is free
-        assert _budget.memory_budget() >= max(256 << 20, 0.2 * avail) or avail < 0
+    _budget._default_budget.cache_clear()
+    try:
+        budget, avail = _budget.memory_budget(), _budget._available()
+    finally:
+        _budget._default_budget.cache_clear()
+    if avail is None:
+        assert budget == 2 << 30
+    else:  # a quarter of what /proc/meminfo (or the cgroup) says is free, read twice here:
+        # other processes may take or free memory between the reads (10 % allowed)
+        want = max(256 << 20, 0.25 * avail)
+        assert abs(budget - want) <= 0.1 * want
 
 
 # --- item 6: raw tracebacks --------------------------------------------------------------
