@@ -128,6 +128,27 @@ def test_the_budget_is_summed_over_the_files_of_one_job():
             claim_file("b", "'b'", half)
 
 
+def test_two_files_that_fit_alone_are_refused_together_in_one_job(table_file, tmp_path,
+                                                                 monkeypatch):
+    from brdf._budget import job
+    from brdf._hdf5 import open_untrusted
+
+    other = tmp_path / "other.h5"
+    other.write_bytes(table_file.read_bytes())
+    with h5py.File(table_file, "r") as f:
+        claimed = []
+        f.visititems(lambda n, o: claimed.append(o.nbytes) if isinstance(o, h5py.Dataset)
+                     else None)
+    monkeypatch.setenv("BRDF_MEMORY_BUDGET", str(int(1.5 * sum(claimed))))
+    for p in (table_file, other):  # alone, each fits
+        open_untrusted(p, "store").close()
+    with job():
+        open_untrusted(table_file, "store").close()
+        open_untrusted(table_file, "store").close()  # the same file again: counted once
+        with pytest.raises(BRDFFormatError, match="other files this command opened"):
+            open_untrusted(other, "store")
+
+
 def test_memory_budget_parsing_and_default(monkeypatch):
     from brdf import _budget
 
