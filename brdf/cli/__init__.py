@@ -81,7 +81,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         if command is None or command == name:
             module.add_arguments(p)
             add_common_flags(p)
-        p.set_defaults(_run=module.run)
+        p.set_defaults(_run=module.run, _limits=getattr(module, "LIMITS", {}),
+                       _outputs=getattr(module, "OUTPUTS", ()),
+                       _inputs=getattr(module, "INPUTS", ()))
     parser.set_defaults(_commands=sub.choices)
     return parser
 
@@ -94,10 +96,11 @@ def _argument_paths(args: argparse.Namespace) -> Iterator[str]:
                 yield os.path.abspath(os.fspath(v))
 
 
-def _on_user_path(exc: OSError, args: argparse.Namespace) -> bool:
-    """Whether ``exc`` concerns a path the user named: the path itself, a file in a
-    folder the user named, a parent folder of the path, or the temporary sibling
-    ``.NAME.*`` of an atomic save (:func:`brdf._atomic.atomic_path`)."""
+def _on_user_path(exc: OSError, args: argparse.Namespace) -> str | None:
+    """The path the user named that ``exc`` concerns, or None: the path itself, a file in
+    a folder the user named, a parent folder of the path, or the temporary sibling
+    ``.NAME.*`` of an atomic save (:func:`brdf._atomic.atomic_path`; then the target,
+    which is what the user knows, is returned)."""
     names = [os.path.abspath(os.fspath(f)) for f in (exc.filename, exc.filename2)
              if isinstance(f, (str, os.PathLike))]
     for name in names:
@@ -106,14 +109,18 @@ def _on_user_path(exc: OSError, args: argparse.Namespace) -> bool:
             if (name == user or name.startswith(user + os.sep) or user.startswith(name + os.sep)
                     or (os.path.dirname(name) == head
                         and os.path.basename(name).startswith(f".{base}."))):
-                return True
-    return False
+                return user if os.path.basename(name).startswith(f".{base}.") else name
+    return None
 
 
 def _fail(args: argparse.Namespace, exc: BaseException) -> int:
     if getattr(args, "debug", False):
         traceback.print_exception(exc)
     message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    if isinstance(exc, OSError) and exc.strerror:  # not a BRDFError: those have none
+        target = _on_user_path(exc, args)  # e.g. a save onto /proc: name the target
+        if target is not None:
+            message = f"path {target!r}: {exc.strerror}"
     print(f"brdf {args.command}: error: {message}", file=sys.stderr)
     return 1
 
@@ -132,14 +139,18 @@ def main(argv: list[str] | None = None) -> int:
             args._commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help, --version, a usage error (already printed)
         return int(exc.code or 0) if not isinstance(exc.code, str) else 1
+    from .._budget import job
     from ..errors import BRDFError
+    from ._args import check_arguments
 
     try:
-        return int(args._run(args) or 0)
+        with job():  # the files the command opens count together against the memory budget
+            check_arguments(args, args._commands[args.command])
+            return int(args._run(args) or 0)
     except BRDFError as exc:  # a user error: one clear line
         return _fail(args, exc)
     except OSError as exc:
-        if _on_user_path(exc, args):  # e.g. a folder that does not exist, a full disk
+        if _on_user_path(exc, args) is not None:  # e.g. a missing folder, a full disk
             return _fail(args, exc)
         raise  # a bug is a bug: the traceback shows
     except KeyboardInterrupt:

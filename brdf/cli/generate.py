@@ -18,6 +18,10 @@ import time
 from ._output import add_json_flag, add_quiet_flag, emit
 
 HELP = "simulate a goniometer campaign (model or table -> measurement dataset .h5)"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"seed": (0, 2**128 - 1), "fwhm": (0.0, 1000.0)}
+OUTPUTS = ("output",)
+INPUTS = ("table",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,6 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=None, help="random seed (recorded)")
     parser.add_argument("-o", "--output", default=None,
                         help="output .h5 (default datasets/generated/<model>_<plan>_seed<N>.h5)")
+    parser.add_argument("--force", action="store_true",
+                        help="let -o replace the input file (--table)")
     add_json_flag(parser)
     add_quiet_flag(parser)
 
@@ -86,13 +92,19 @@ def run(args: argparse.Namespace) -> int:
         source.description["file"] = str(args.table)
     plan = specs.plan_from_spec(args.plan, specs.parse_pairs(args.plan_param, "--plan-param"))
     noise = specs.noise_from_spec(args.noise)
-    wavelengths = specs.wavelengths_from_spec(args.wavelengths)
+    wavelengths = specs.wavelengths_from_spec(args.wavelengths, "--wavelengths")
     kw = dict(wavelengths=wavelengths, fwhm=args.fwhm if wavelengths is not None else 0.0,
               light=args.light)
     if args.ideal or args.noise.lower() == "none":
         kw.update(arm_jitter=0.0, sample_jitter=0.0)
     if args.ideal:
         kw.update(source_half_angle=0.0, detector_half_angle=0.0)
+    from .._budget import require_memory
+
+    bands = 1 if wavelengths is None else int(wavelengths.size)
+    # values, sigma and the noise model's temporaries: about eight float64 per sample and band
+    require_memory(64.0 * len(plan) * bands, "--plan-param x --wavelengths",
+                   f"{len(plan)} geometries x {bands} bands")
     instrument = measure.Instrument(**kw)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", BRDFWarning)

@@ -17,6 +17,12 @@ import argparse
 from ._output import add_json_flag, add_quiet_flag, emit
 
 HELP = "sample the posterior of a model's parameters with emcee (converged, or said plainly)"
+#: value ranges, output and input files checked by brdf.cli._args before run
+LIMITS = {"samples": (1, None), "walkers": (2, None), "ensembles": (1, None),
+          "max_steps": (1, None), "more_steps": (0, None), "nu": (1e-6, None),
+          "ess_target": (1.0, None), "seed": (0, 2**32 - 1)}
+OUTPUTS = ("output", "corner")
+INPUTS = ("data",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -75,9 +81,16 @@ def model_of(args: argparse.Namespace) -> tuple:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._budget import require_memory
     from ..fit import as_fit_data
     from ..fit.bayes import sample
 
+    # emcee keeps every stored step: steps x walkers x ensembles x (dims + log-prob) x 8
+    # bytes, here with one dimension (a lower bound) so the check never refuses a real run
+    steps = args.max_steps + args.more_steps
+    require_memory(16.0 * steps * args.walkers * args.ensembles,
+                   "--max-steps x --walkers x --ensembles",
+                   f"{steps} x {args.walkers} x {args.ensembles}")
     model, fixed = model_of(args)
     post = sample(
         model, as_fit_data(args.data, n_samples=args.samples), fixed=fixed,

@@ -27,7 +27,8 @@ import numpy as np
 from .. import geometry as geo
 from .._atomic import atomic_path
 from .._checks import as_float_array
-from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFValueError
+from .._paths import require_file
+from ..errors import BRDFFormatError, BRDFValueError
 from ._pairs import direction_pairs
 
 __all__ = [
@@ -229,9 +230,7 @@ def read_merl(path: str | os.PathLike) -> MERLMaterial:
         Wrong size, or dimensions other than 90 x 90 x 180 (checked before
         anything is allocated), or NaN / infinite values.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise BRDFFileNotFoundError(f"path: no such file {str(p)!r}")
+    p = require_file(path)
     size = p.stat().st_size
     try:
         fh = open(p, "rb")  # noqa: SIM115 - closed by the with below
@@ -286,9 +285,25 @@ def write_merl(path: str | os.PathLike, material) -> None:
         fh.write(np.ascontiguousarray(raw, dtype="<f8").tobytes())
 
 
+def _rgb_eval(material, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+    """``material.eval`` as (N, 3): RGB as it is, grey copied to the three channels."""
+    v = np.asarray(material.eval(wi, wo), dtype=float)
+    if v.shape == (wi.shape[0],):
+        return np.repeat(v[:, None], 3, axis=1)
+    if v.shape != (wi.shape[0], 3):
+        raise BRDFValueError(
+            f"material must evaluate to RGB (N, 3) or grey (N,) values for MERL; "
+            f"{type(material).__name__}.eval gives shape {v.shape[1:] or '()'} per pair "
+            "(a spectral material: convert it to RGB first)")
+    return v
+
+
 def merl_from_material(material, *, block: int = 1 << 16, progress: bool | None = None
                        ) -> MERLMaterial:
     """Sample any RGB material (``eval(wi, wo)`` -> (N, 3)) at the MERL cell centres.
+
+    A grey material (``eval`` -> (N,)) is copied to the three channels; any other
+    shape raises :class:`~brdf.errors.BRDFValueError`.
 
     Cells whose centre puts wi or wo below the horizon are marked unmeasured
     (stored -1, as in the MERL files).  Negative values of the material (RGL
@@ -313,6 +328,6 @@ def merl_from_material(material, *, block: int = 1 << 16, progress: bool | None 
         ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
         vals = np.full((flat.size, 3), -1.0)
         if ok.any():
-            vals[ok] = np.maximum(material.eval(wi[ok], wo[ok]), 0.0) / MERL_SCALES
+            vals[ok] = np.maximum(_rgb_eval(material, wi[ok], wo[ok]), 0.0) / MERL_SCALES
         raw[:, flat] = vals.T
     return MERLMaterial(raw.reshape((3,) + MERL_SHAPE))
