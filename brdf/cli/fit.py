@@ -129,6 +129,10 @@ def run(args: argparse.Namespace) -> int:
         # every model alone, and every glossy lobe on a Lambertian base
         names = single + [f"lambert+{n}" for n in single if n not in _DIFFUSE]
     else:
+        from ..fit.tabulated import is_tabulated
+
+        if len(args.model) == 1 and is_tabulated(args.model[0]):
+            return _run_tabulated(args)
         names = [_model_arg(m) for m in args.model]
     options = dict(loss=args.loss, fixed=_pairs(args.fix, "--fix") or None,
                    initial=_pairs(args.init, "--init") or None, spectral=args.spectral,
@@ -179,3 +183,23 @@ def run(args: argparse.Namespace) -> int:
         emit(args, summary, payload_items[0])
     ok = all(r.converged for r in results) and not failed
     return 0 if ok else 3
+
+
+def _run_tabulated(args: argparse.Namespace) -> int:
+    """``--model datadriven`` / ``--model bivariate``: a tabulated model (brdf.fit.tabulated)."""
+    from ..fit.tabulated import fit_tabulated
+
+    r = fit_tabulated(args.model[0], args.data, n_samples=args.samples,
+                      nan_policy=args.nan_policy)
+    if args.output:
+        r.save(args.output)
+    if args.report and not args.json:
+        print(r.report())
+    d = r.to_dict()
+    bands = f" ({len(r.channels)} channels)" if r.channels else ""
+    summary = (f"{r.model_name}{bands}: rmse {r.rmse:.4g} sr^-1, rel. error "
+               f"{r.metrics['rel_error_mean']:.3g}, {r.size_bytes} bytes, "
+               f"fit {r.fit_seconds:.3f} s, eval {r.eval_ns_per_sample:.1f} ns/sample"
+               + (f"; stored in {args.output}" if args.output else ""))
+    emit(args, summary, {k: d.get(k) for k in _JSON_KEYS + ("size_bytes", "info")})
+    return 0

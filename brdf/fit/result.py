@@ -343,7 +343,7 @@ class FitResult:
         return path
 
 
-def load_result(path: str | Path, name: str | None = None) -> FitResult:
+def load_result(path: str | Path, name: str | None = None):
     """Read a stored fit back as the :class:`FitResult` that was saved.
 
     Parameters
@@ -355,7 +355,7 @@ def load_result(path: str | Path, name: str | None = None) -> FitResult:
 
     Returns
     -------
-    FitResult
+    FitResult or brdf.fit.tabulated.TabulatedFit
         Equal to the saved result in every stored field (parameters, covariance,
         metrics, timings, options); ``to_dict()`` gives back the saved dict.
 
@@ -376,6 +376,10 @@ def load_result(path: str | Path, name: str | None = None) -> FitResult:
         if name not in names:
             raise BRDFKeyError(f"{str(path)!r} has no fit {name!r}; it holds {names}")
         g = fits[name]
+        if "kind" in g.attrs:  # a tabulated model (brdf.fit.tabulated): its own tables
+            from .tabulated import load_tabulated
+
+            return load_tabulated(g, label)
         try:
             d = json.loads(g.attrs["json"])
             theta = np.asarray(_hdf5.read(g["theta"], label), dtype=float)

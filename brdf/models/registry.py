@@ -8,9 +8,16 @@ from .._checks import describe, did_you_mean
 from ..errors import BRDFKeyError, BRDFTypeError
 from .base import Model
 
-__all__ = ["register", "create", "from_dict", "available", "model_class"]
+__all__ = ["register", "create", "from_dict", "available", "model_class", "TABULATED"]
 
 _REGISTRY: dict[str, type[Model]] = {}
+#: models over tables rather than parameters: fitted by ``brdf.fit.tabulated``
+#: (``brdf fit DATA --model datadriven``), not built by :func:`create`
+TABULATED = {
+    "datadriven": "data-driven microfacet model (Dupuy et al. 2015): brdf.models.datadriven",
+    "bivariate": "bivariate (theta_h, theta_d) table (Romeiro et al. 2008): "
+                 "brdf.store.bivariate",
+}
 
 
 def register(cls: type[Model]) -> type[Model]:
@@ -54,6 +61,11 @@ def model_class(name: str) -> type[Model]:
     """The class registered as ``name`` (BRDFKeyError, with "did you mean", otherwise)."""
     if not isinstance(name, str):
         raise BRDFTypeError(f"model name must be a string; got {describe(name)}")
+    if name in TABULATED:
+        raise BRDFKeyError(
+            f"{name!r} is a tabulated model ({TABULATED[name]}): it has tables, not "
+            f"parameters; make one with `brdf fit DATA --model {name} -o fit.h5` "
+            "(brdf.fit.tabulated.fit_tabulated)")
     try:
         return _REGISTRY[name]
     except KeyError:
