@@ -11,9 +11,9 @@ per channel or band c, with
   projected area σ, G = 1 / (1 + Λ(wi) + Λ(wo)) (``shadowing="correlated"``, the
   toolkit's GGX default) or G1(wi) G1(wo) with G1 = cos θ / σ (``"separable"``);
 - F_c(θd) a Fresnel-like term tabulated on θd nodes (linear interpolation, >= 0), the
-  term that carries angle-dependent colour, and ρ_c >= 0 a Lambertian albedo; both are
-  the non-negative linear least-squares solution given D and G
-  (:func:`fit_datadriven_arrays`).
+  term that carries angle-dependent colour (the non-negative linear least-squares
+  solution given D and G), and ρ_c >= 0 a Lambertian albedo set aside from the
+  retro-reflection's plateau before the power iteration (:func:`fit_datadriven_arrays`).
 
 The material satisfies the contract of :mod:`brdf.materials` (``eval``, ``traits``): grey
 values (N,), spectral (N, L) on its bands, or RGB (N, 3) on its channels, carried to any
@@ -39,7 +39,7 @@ from ..errors import BRDFValueError
 from .ndf_tabulated import TabulatedNDF, default_nodes, ndf_from_retroreflection
 
 __all__ = ["DataDrivenMicrofacet", "fit_datadriven_arrays", "half_diff_angles",
-           "MODEL_SHADOWING"]
+           "MODEL_SHADOWING", "DIFFUSE_FRACTIONS"]
 
 MODEL_SHADOWING = ("correlated", "separable")
 _HALF_PI = 0.5 * np.pi
@@ -211,8 +211,16 @@ def _retro_on_nodes(nodes: np.ndarray, theta: np.ndarray, values: np.ndarray) ->
 def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=None,
                           n_theta_h: int = 128, n_theta_d: int = 64,
                           shadowing: str = "correlated", diffuse="auto",
-                          loss: str = "cosine", n_outer: int = 4, smooth: float = 0.3):
+                          loss: str = "cosine", smooth: float = 0.3):
     """Fit the data-driven microfacet model to samples (the core of every source).
+
+    Steps: (1) the retro-reflection samples are resampled on the NDF nodes (a cubic spline
+    of log f_r in θ); (2) a diffuse albedo ρ = s π min_{θ <= 75°} f_r(ω, ω) is set aside
+    (a plateau of the retro-reflection is the diffuse term, not the NDF's); (3) the NDF
+    of the rest by power iteration (:func:`ndf_from_retroreflection`), hence σ and G;
+    (4) F(θd) per channel by non-negative linear least squares on every sample, with a
+    light second-difference penalty.  The diffuse fraction s is chosen among
+    :data:`DIFFUSE_FRACTIONS` by the weighted residual sum of squares of step (4).
 
     Parameters
     ----------
@@ -229,15 +237,12 @@ def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=N
     n_theta_h, n_theta_d : int
         NDF nodes (:func:`default_nodes`) and Fresnel θd nodes (uniform on [0, π/2]).
     shadowing : {"correlated", "separable"}
-    diffuse : {"auto", True, False}
-        Fit a Lambertian term (subtracted from the retro-reflection before the power
-        iteration; the two are refined ``n_outer`` times).  ``"auto"`` (default) fits
-        both and keeps the diffuse term only when it lowers the weighted residual sum of
-        squares by more than 2 % (a pure microfacet material then gets ρ = 0 rather than a
-        small albedo that trades against the NDF's tail).
+    diffuse : {"auto", True, False} or float
+        ``"auto"`` (default): the fraction s of step (2) that fits best, s = 0 (no diffuse
+        term) unless another lowers the residual by more than 2 %; ``True``: the best
+        s > 0; ``False``: no diffuse term; a number in [0, 1): that s.
     loss : {"cosine", "relative"}
         Residuals (f - y) cos θi, or (f - y) / max(|y|, 1e-3 max|y|).
-    n_outer : int
     smooth : float
         Weight of the second-difference penalty on F (relative to the median column
         norm of the weighted design matrix); 0 switches it off.
@@ -246,7 +251,7 @@ def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=N
     -------
     material : DataDrivenMicrofacet
     info : dict
-        ``power_iterations`` per outer step, ``diffuse`` history, ``n_retro``,
+        ``power_iterations``, ``diffuse_fraction`` (s), ``rss`` per tried s, ``n_retro``,
         ``n_samples``.
 
     Raises
@@ -254,27 +259,20 @@ def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=N
     BRDFValueError
         Fewer than 2 distinct retro-reflection angles, empty data, shapes that disagree.
     """
-    if diffuse == "auto":
-        kw = dict(traits=traits, n_theta_h=n_theta_h, n_theta_d=n_theta_d,
-                  shadowing=shadowing, loss=loss, n_outer=n_outer, smooth=smooth)
-        with_d = fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values,
-                                       diffuse=True, **kw)
-        without = fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values,
-                                        diffuse=False, **kw)
-        keep = with_d if with_d[1]["rss"] < 0.98 * without[1]["rss"] else without
-        keep[1]["diffuse_choice"] = {"rss_with": with_d[1]["rss"],
-                                     "rss_without": without[1]["rss"],
-                                     "kept": keep is with_d}
-        return keep
-    if diffuse not in (True, False):
-        raise BRDFValueError(f"diffuse must be 'auto', True or False; got {diffuse!r}")
-    from scipy.optimize import nnls
-
     if shadowing not in MODEL_SHADOWING:
         raise BRDFValueError(f"shadowing must be one of {MODEL_SHADOWING}; got {shadowing!r}")
     if loss not in ("cosine", "relative"):
         raise BRDFValueError(f"loss must be 'cosine' or 'relative' for the data-driven "
                              f"model; got {loss!r}")
+    if diffuse == "auto" or diffuse is True:
+        fractions = DIFFUSE_FRACTIONS if diffuse == "auto" else DIFFUSE_FRACTIONS[1:]
+    elif diffuse is False:
+        fractions = (0.0,)
+    elif isinstance(diffuse, (int, float)) and 0.0 <= float(diffuse) < 1.0:
+        fractions = (float(diffuse),)
+    else:
+        raise BRDFValueError(f"diffuse must be 'auto', true, false or a fraction in [0, 1); "
+                             f"got {diffuse!r}")
     wi = np.asarray(wi, float).reshape(-1, 3)
     wo = np.asarray(wo, float).reshape(-1, 3)
     y = np.asarray(values, float).reshape(wi.shape[0], -1)
@@ -282,12 +280,13 @@ def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=N
     rv = np.asarray(retro_values, float).reshape(rt.size, -1)
     if y.shape[0] == 0:
         raise BRDFValueError("data is empty: the data-driven model needs samples")
-    if np.unique(np.round(rt, 6)).size < 2:
+    n_angles = np.unique(np.round(rt, 6)).size
+    if n_angles < 2:
         raise BRDFValueError(
-            f"the data hold {np.unique(np.round(rt, 6)).size} distinct retro-reflection "
-            "angle(s) (wi = wo); the data-driven microfacet model extracts its NDF from the "
-            "retro-reflection f_r(w, w): measure wi = wo at >= 2 (better >= 20) elevations, "
-            "e.g. a grid plan with theta_o = theta_i and phi_o = 0")
+            f"the data hold {n_angles} distinct retro-reflection angle(s) (wi = wo); the "
+            "data-driven microfacet model extracts its NDF from the retro-reflection "
+            "f_r(w, w): measure wi = wo at >= 2 (better >= 20) elevations, e.g. a grid "
+            "plan with theta_o = theta_i and phi_o = 0")
     if rv.shape[1] != y.shape[1]:
         raise BRDFValueError(f"retro values have {rv.shape[1]} channel(s), the data "
                              f"{y.shape[1]}")
@@ -300,63 +299,73 @@ def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=N
         traits = Traits(lobes=("diffuse", "glossy"))
     nodes = default_nodes(n_theta_h)
     fnodes = np.linspace(0.0, _HALF_PI, int(n_theta_d))
-    finite = np.isfinite(y)
     retro = _retro_on_nodes(nodes, rt, np.where(np.isfinite(rv), rv, 0.0))
-    ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
-    scale = np.maximum(wi[:, 2], 0.0) if loss == "cosine" else None
-    # start the diffuse at 0.9 x the retro-reflection's minimum over θ <= 75°: a broad
-    # plateau of f_r(w, w) is the diffuse term, not the NDF's (the LS then refines it)
-    low = nodes <= np.radians(75.0)
-    kd = 0.9 * np.pi * np.min(retro[low], axis=0) if diffuse else np.zeros(c)
-    iters, history = [], []
-    floor = 1e-10 * np.max(retro, axis=0)
-    mat = None
-    for _ in range(int(n_outer) if diffuse else 1):
-        spec = np.maximum(retro - kd[None, :] / np.pi, floor[None, :])
+    plateau = np.pi * np.min(retro[nodes <= np.radians(75.0)], axis=0)
+    fit = _Fit(wi, wo, y, fnodes, loss, smooth, traits, shadowing)
+    tried = []
+    for s in fractions:  # a handful of candidate fractions; each step is vectorised
+        kd = np.maximum(s * plateau, 0.0)
+        spec = np.maximum(retro - kd[None, :] / np.pi, 1e-10 * np.max(retro, axis=0))
         ndf, info = ndf_from_retroreflection(nodes, spec, shadowing=shadowing,
                                              theta_max=float(np.max(rt)))
-        iters.append(info["iterations"])
-        mat = DataDrivenMicrofacet(ndf, fnodes, np.ones((fnodes.size, c)), kd,
-                                   shadowing=shadowing, traits=traits)
-        td, s = mat.specular_basis(wi, wo)
-        j, a, b = _hats(fnodes, td)
-        fres = np.zeros((fnodes.size, c))
-        new_kd = np.zeros(c)
+        mat, rss = fit.solve(ndf, kd)
+        tried.append((s, rss, mat, info["iterations"]))
+    best = min(tried, key=lambda t: t[1])
+    if diffuse == "auto" and tried[0][1] <= 1.02 * best[1]:
+        best = tried[0]  # no diffuse term unless it clearly helps
+    return best[2], {"power_iterations": best[3], "diffuse_fraction": best[0],
+                     "rss": {f"{t[0]:g}": t[1] for t in tried}, "n_retro": int(rt.size),
+                     "n_samples": int(y.shape[0])}
+
+
+#: fractions s of the retro-reflection's plateau tried as the diffuse term
+DIFFUSE_FRACTIONS = (0.0, 0.5, 0.8, 0.9, 0.95, 0.99)
+
+
+class _Fit:
+    """Step (4) of :func:`fit_datadriven_arrays`: F(θd) by NNLS given D, G and ρ."""
+
+    def __init__(self, wi, wo, y, fnodes, loss, smooth, traits, shadowing) -> None:
+        self.wi, self.wo, self.y, self.fnodes = wi, wo, y, fnodes
+        self.smooth, self.traits, self.shadowing = smooth, traits, shadowing
+        self.ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
+        self.finite = np.isfinite(y)
+        self.loss = loss
+
+    def solve(self, ndf: TabulatedNDF, kd: np.ndarray):
+        from scipy.optimize import nnls
+
+        fn, c = self.fnodes, self.y.shape[1]
+        mat = DataDrivenMicrofacet(ndf, fn, np.ones((fn.size, c)), kd,
+                                   shadowing=self.shadowing, traits=self.traits)
+        td, s = mat.specular_basis(self.wi, self.wo)
+        j, a, b = _hats(fn, td)
+        fres = np.zeros((fn.size, c))
         rss = 0.0
         for k in range(c):  # channels: a handful; the samples are vectorised
-            use = ok & finite[:, k]
+            use = self.ok & self.finite[:, k]
             if not use.any():
                 raise BRDFValueError(f"channel {k} has no finite value above the horizon")
-            w = scale[use] if scale is not None else 1.0 / np.maximum(
-                np.abs(y[use, k]), 1e-3 * np.max(np.abs(y[use, k])))
-            A = np.zeros((int(use.sum()), fnodes.size))
+            yk = self.y[use, k]
+            if self.loss == "cosine":
+                w = np.maximum(self.wi[use, 2], 0.0)
+            else:
+                w = 1.0 / np.maximum(np.abs(yk), 1e-3 * np.max(np.abs(yk)))
+            A = np.zeros((int(use.sum()), fn.size))
             rows = np.arange(A.shape[0])
             sk = s[use, k]
             np.add.at(A, (rows, j[use]), a[use] * sk)
             np.add.at(A, (rows, j[use] + 1), b[use] * sk)
-            target = y[use, k] - (kd[k] / np.pi if diffuse else 0.0)
-            Aw, bw = A * w[:, None], target * w
+            Aw, bw = A * w[:, None], (yk - kd[k] / np.pi) * w
             # a light second-difference penalty keeps F smooth where samples are few
-            lam = smooth * float(np.median(np.linalg.norm(Aw[:, :fnodes.size], axis=0)))
-            reg = np.zeros((fnodes.size - 2, A.shape[1]))
-            idx = np.arange(fnodes.size - 2)
+            lam = self.smooth * float(np.median(np.linalg.norm(Aw, axis=0)))
+            reg = np.zeros((fn.size - 2, fn.size))
+            idx = np.arange(fn.size - 2)
             reg[idx, idx], reg[idx, idx + 1], reg[idx, idx + 2] = lam, -2.0 * lam, lam
-            sol, res = nnls(np.vstack((Aw, reg)), np.concatenate((bw, np.zeros(idx.size))),
-                            maxiter=50 * A.shape[1])
-            rss += res * res
-            fres[:, k] = sol[:fnodes.size]
-            # a node no sample reaches keeps its neighbour's value (not 0)
-            seen = np.bincount(j[use], minlength=fnodes.size) + np.bincount(
-                j[use] + 1, minlength=fnodes.size)
-            if np.any(seen == 0) and np.any(seen > 0):
-                idx = np.flatnonzero(seen > 0)
-                fres[:, k] = np.interp(fnodes, fnodes[idx], fres[idx, k])
-            new_kd[k] = kd[k]
-        history.append(new_kd.tolist())
-        done = np.allclose(new_kd, kd, rtol=1e-3, atol=1e-6)
-        kd = new_kd
-        mat = DataDrivenMicrofacet(ndf, fnodes, fres, kd, shadowing=shadowing, traits=traits)
-        if done:
-            break
-    return mat, {"power_iterations": iters, "diffuse_history": history,
-                 "n_retro": int(rt.size), "n_samples": int(y.shape[0]), "rss": float(rss)}
+            sol, _ = nnls(np.vstack((Aw, reg)), np.concatenate((bw, np.zeros(idx.size))),
+                          maxiter=50 * fn.size)
+            fres[:, k] = sol
+            r = Aw @ sol - bw
+            rss += float(r @ r)
+        return DataDrivenMicrofacet(ndf, fn, fres, kd, shadowing=self.shadowing,
+                                    traits=self.traits), rss

@@ -310,7 +310,7 @@ def ndf_from_retroreflection(nodes, f_retro, *, shadowing: str = "correlated",
     d = _extrapolate_tail(nodes, f * cos * cos, inside)  # start: G = 1
     d = d / (kern[0] @ d)
     change, it = np.inf, 0
-    for it in range(1, int(max_iter) + 1):  # iterations, not samples: vectorised inside
+    for it in range(1, int(max_iter) + 1):  # noqa: B007 - iterations, not samples
         sig = kern @ d
         new = f * cos * cos / np.maximum(_retro_g(sig, cos, shadowing), _TINY)
         new = _extrapolate_tail(nodes, new, inside)
