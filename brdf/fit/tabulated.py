@@ -144,7 +144,8 @@ def _retro_samples(fd, tol: float):
     sel = (ang <= tol) & (fd.wi[:, 2] > 0) & (fd.wo[:, 2] > 0)
     h = fd.wi[sel] + fd.wo[sel]
     theta = np.arctan2(np.hypot(h[:, 0], h[:, 1]), h[:, 2])
-    v = fd.values[sel].reshape(int(sel.sum()), -1)
+    nb = 1 if fd.values.ndim == 1 else fd.values.shape[1]
+    v = fd.values[sel].reshape(int(sel.sum()), nb)
     m = fd.mask[sel].reshape(v.shape)
     return theta, np.where(m, v, np.nan)
 

@@ -1,6 +1,6 @@
 """The data-driven microfacet model (Dupuy et al. 2015): tabulated D, σ, F and a diffuse term.
 
-f_r(wi, wo) = F_c(θd) D_c(θh) G_c(wi, wo) / (4 cos θi cos θo) + ρ_c / π
+f_r(wi, wo) = F_c(θd) D_c(θh) G_c(wi, wo) / (4 cos θi cos θo) + ρ_c(θd) / π
 
 per channel or band c, with
 
@@ -11,9 +11,11 @@ per channel or band c, with
   projected area σ, G = 1 / (1 + Λ(wi) + Λ(wo)) (``shadowing="correlated"``, the
   toolkit's GGX default) or G1(wi) G1(wo) with G1 = cos θ / σ (``"separable"``);
 - F_c(θd) a Fresnel-like term tabulated on θd nodes (linear interpolation, >= 0), the
-  term that carries angle-dependent colour (the non-negative linear least-squares
-  solution given D and G), and ρ_c >= 0 a Lambertian albedo set aside from the
-  retro-reflection's plateau before the power iteration (:func:`fit_datadriven_arrays`).
+  term that carries angle-dependent colour, and ρ_c(θd) >= 0 a diffuse albedo on the
+  same nodes (a Lambertian term whose level may follow θd, as a coat's transmission
+  makes it): both the non-negative linear least-squares solution given D and G, after
+  the retro-reflection's diffuse plateau is set aside before the power iteration
+  (:func:`fit_datadriven_arrays`).
 
 The material satisfies the contract of :mod:`brdf.materials` (``eval``, ``traits``): grey
 values (N,), spectral (N, L) on its bands, or RGB (N, 3) on its channels, carried to any
@@ -75,8 +77,9 @@ class DataDrivenMicrofacet:
         θd nodes (radians, increasing, 0 to π/2).
     fresnel : array_like (m, C)
         F at the nodes (>= 0).
-    diffuse : array_like (C,)
-        Lambertian albedo ρ per channel (f_r = ρ/π).
+    diffuse : array_like (m, C)
+        Diffuse albedo ρ(θd) per channel at ``fresnel_nodes`` (f_r = ρ(θd)/π; a
+        constant column is Lambert).
     shadowing : {"correlated", "separable"}
     traits : brdf.materials.Traits
         grey (C = 1), spectral (C bands) or RGB (C = 3).
@@ -95,14 +98,14 @@ class DataDrivenMicrofacet:
         c = ndf.n_channels
         fn = as_float_array(fresnel_nodes, "fresnel_nodes").reshape(-1)
         fv = as_float_array(fresnel, "fresnel").reshape(fn.size, -1)
-        kd = as_float_array(diffuse, "diffuse").reshape(-1)
+        kd = as_float_array(diffuse, "diffuse").reshape(fn.size, -1)
         if fn.size < 2 or np.any(np.diff(fn) <= 0) or fn[0] < 0 or fn[-1] > _HALF_PI + 1e-12:
             raise BRDFValueError(f"fresnel_nodes must be >= 2 increasing angles in [0, π/2]; "
                                  f"got {describe(fn)}")
-        if fv.shape[1] != c or kd.size != c:
+        if fv.shape[1] != c or kd.shape[1] != c or np.any(kd < 0) or np.any(fv < 0):
             raise BRDFValueError(
-                f"fresnel ({fv.shape[1]} columns) and diffuse ({kd.size}) must have one "
-                f"value per NDF channel ({c})")
+                f"fresnel ({fv.shape[1]} columns) and diffuse ({kd.shape[1]}) must be >= 0 "
+                f"with one column per NDF channel ({c})")
         self.ndf = ndf
         self.fresnel_nodes = fn
         self.fresnel = fv
@@ -151,9 +154,11 @@ class DataDrivenMicrofacet:
         wi, wo, lead = pairs(wi, wo)
         td, s = self.specular_basis(wi, wo)
         j, a, b = _hats(self.fresnel_nodes, td)
-        f = (self.fresnel[j] * a[:, None] + self.fresnel[j + 1] * b[:, None]) * s
+        a, b = a[:, None], b[:, None]
+        f = (self.fresnel[j] * a + self.fresnel[j + 1] * b) * s
         ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
-        f = f + np.where(ok[:, None], self.diffuse[None, :] / np.pi, 0.0)
+        f = f + np.where(ok[:, None], (self.diffuse[j] * a + self.diffuse[j + 1] * b) / np.pi,
+                         0.0)
         if self._traits.colour == "grey":
             f = f[:, 0]
         if wavelength is not None:
@@ -172,7 +177,7 @@ class DataDrivenMicrofacet:
         return {"type": self.kind, "name": self.name, "shadowing": self.shadowing,
                 "n_theta_h": int(self.ndf.nodes.size),
                 "n_theta_d": int(self.fresnel_nodes.size),
-                "diffuse": self.diffuse.tolist(), "traits": self._traits.to_dict()}
+                "traits": self._traits.to_dict()}
 
     @classmethod
     def from_arrays(cls, arrays: dict, *, shadowing: str, traits, name: str = "datadriven"):
@@ -211,15 +216,15 @@ def _retro_on_nodes(nodes: np.ndarray, theta: np.ndarray, values: np.ndarray) ->
 def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=None,
                           n_theta_h: int = 128, n_theta_d: int = 64,
                           shadowing: str = "correlated", diffuse="auto",
-                          loss: str = "cosine", smooth: float = 0.3):
+                          loss: str = "relative", smooth: float = 0.3):
     """Fit the data-driven microfacet model to samples (the core of every source).
 
     Steps: (1) the retro-reflection samples are resampled on the NDF nodes (a cubic spline
     of log f_r in θ); (2) a diffuse albedo ρ = s π min_{θ <= 75°} f_r(ω, ω) is set aside
     (a plateau of the retro-reflection is the diffuse term, not the NDF's); (3) the NDF
     of the rest by power iteration (:func:`ndf_from_retroreflection`), hence σ and G;
-    (4) F(θd) per channel by non-negative linear least squares on every sample, with a
-    light second-difference penalty.  The diffuse fraction s is chosen among
+    (4) F(θd) and ρ(θd) per channel by non-negative linear least squares on every
+    sample, with a light second-difference penalty.  The diffuse fraction s is chosen among
     :data:`DIFFUSE_FRACTIONS` by the weighted residual sum of squares of step (4).
 
     Parameters
@@ -239,10 +244,11 @@ def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=N
     shadowing : {"correlated", "separable"}
     diffuse : {"auto", True, False} or float
         ``"auto"`` (default): the fraction s of step (2) that fits best, s = 0 (no diffuse
-        term) unless another lowers the residual by more than 2 %; ``True``: the best
-        s > 0; ``False``: no diffuse term; a number in [0, 1): that s.
-    loss : {"cosine", "relative"}
-        Residuals (f - y) cos θi, or (f - y) / max(|y|, 1e-3 max|y|).
+        term: ρ = 0) unless another lowers the residual by more than 2 %; ``True``: the
+        best s > 0; ``False``: no diffuse term; a number in [0, 1): that s.
+    loss : {"relative", "cosine"}
+        Residuals (f - y) / max(|y|, 1e-3 max|y|) (default: every sample counts alike,
+        what a rendered colour sees), or (f - y) cos θi.
     smooth : float
         Weight of the second-difference penalty on F (relative to the median column
         norm of the weighted design matrix); 0 switches it off.
@@ -308,7 +314,7 @@ def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=N
         spec = np.maximum(retro - kd[None, :] / np.pi, 1e-10 * np.max(retro, axis=0))
         ndf, info = ndf_from_retroreflection(nodes, spec, shadowing=shadowing,
                                              theta_max=float(np.max(rt)))
-        mat, rss = fit.solve(ndf, kd)
+        mat, rss = fit.solve(ndf, s > 0)
         tried.append((s, rss, mat, info["iterations"]))
     best = min(tried, key=lambda t: t[1])
     if diffuse == "auto" and tried[0][1] <= 1.02 * best[1]:
@@ -332,15 +338,16 @@ class _Fit:
         self.finite = np.isfinite(y)
         self.loss = loss
 
-    def solve(self, ndf: TabulatedNDF, kd: np.ndarray):
+    def solve(self, ndf: TabulatedNDF, with_diffuse: bool):
         from scipy.optimize import nnls
 
         fn, c = self.fnodes, self.y.shape[1]
-        mat = DataDrivenMicrofacet(ndf, fn, np.ones((fn.size, c)), kd,
+        mat = DataDrivenMicrofacet(ndf, fn, np.ones((fn.size, c)), np.zeros((fn.size, c)),
                                    shadowing=self.shadowing, traits=self.traits)
         td, s = mat.specular_basis(self.wi, self.wo)
         j, a, b = _hats(fn, td)
         fres = np.zeros((fn.size, c))
+        rho = np.zeros((fn.size, c))
         rss = 0.0
         for k in range(c):  # channels: a handful; the samples are vectorised
             use = self.ok & self.finite[:, k]
@@ -351,21 +358,32 @@ class _Fit:
                 w = np.maximum(self.wi[use, 2], 0.0)
             else:
                 w = 1.0 / np.maximum(np.abs(yk), 1e-3 * np.max(np.abs(yk)))
-            A = np.zeros((int(use.sum()), fn.size))
+            m = fn.size
+            blocks = 2 if with_diffuse else 1
+            A = np.zeros((int(use.sum()), blocks * m))
             rows = np.arange(A.shape[0])
-            sk = s[use, k]
-            np.add.at(A, (rows, j[use]), a[use] * sk)
-            np.add.at(A, (rows, j[use] + 1), b[use] * sk)
-            Aw, bw = A * w[:, None], (yk - kd[k] / np.pi) * w
-            # a light second-difference penalty keeps F smooth where samples are few
-            lam = self.smooth * float(np.median(np.linalg.norm(Aw, axis=0)))
-            reg = np.zeros((fn.size - 2, fn.size))
-            idx = np.arange(fn.size - 2)
-            reg[idx, idx], reg[idx, idx + 1], reg[idx, idx + 2] = lam, -2.0 * lam, lam
-            sol, _ = nnls(np.vstack((Aw, reg)), np.concatenate((bw, np.zeros(idx.size))),
-                          maxiter=50 * fn.size)
-            fres[:, k] = sol
+            for blk, sk in enumerate((s[use, k], np.full(A.shape[0], 1.0 / np.pi))[:blocks]):
+                np.add.at(A, (rows, blk * m + j[use]), a[use] * sk)
+                np.add.at(A, (rows, blk * m + j[use] + 1), b[use] * sk)
+            Aw, bw = A * w[:, None], yk * w
+            # a light second-difference penalty keeps F and ρ smooth where samples are few
+            reg = []
+            idx = np.arange(m - 2)
+            for blk in range(blocks):
+                cols = Aw[:, blk * m:(blk + 1) * m]
+                lam = self.smooth * float(np.median(np.linalg.norm(cols, axis=0)))
+                r_ = np.zeros((m - 2, A.shape[1]))
+                o = blk * m
+                r_[idx, o + idx], r_[idx, o + idx + 1], r_[idx, o + idx + 2] = \
+                    lam, -2.0 * lam, lam
+                reg.append(r_)
+            reg = np.vstack(reg)
+            sol, _ = nnls(np.vstack((Aw, reg)), np.concatenate((bw, np.zeros(reg.shape[0]))),
+                          maxiter=50 * A.shape[1])
+            fres[:, k] = sol[:m]
+            if with_diffuse:
+                rho[:, k] = sol[m:]
             r = Aw @ sol - bw
             rss += float(r @ r)
-        return DataDrivenMicrofacet(ndf, fn, fres, kd, shadowing=self.shadowing,
+        return DataDrivenMicrofacet(ndf, fn, fres, rho, shadowing=self.shadowing,
                                     traits=self.traits), rss

@@ -129,16 +129,19 @@ def test_campaign_recovers_ndf_and_values(name, d_true, tmp_path):
                                rtol=1e-2)
     keep = y > 1e-3 * y.max()
     np.testing.assert_allclose(mat.eval(wi[keep], wo[keep]), y[keep], rtol=1e-2)
-    assert mat.diffuse[0] == 0.0  # a pure microfacet truth keeps no diffuse term
+    # a pure microfacet truth keeps no diffuse term worth the name
+    assert np.max(mat.diffuse) / np.pi < 1e-4 * y.max()
 
 
 def test_lambert_plus_ggx_values(tmp_path):
     truth = models.create("lambert", albedo=0.3) + models.create("ggx", alpha=0.2)
     path, wi, wo, y = _campaign(truth, tmp_path)
     mat = fit_tabulated("datadriven", path).material
-    assert mat.diffuse[0] > 0.1
     rel = np.abs(mat.eval(wi, wo) / y - 1)
-    assert np.median(rel) < 0.02 and np.percentile(rel, 95) < 0.1
+    assert np.median(rel) < 0.01 and np.percentile(rel, 95) < 0.05
+    # the diffuse level where θd is small (beyond, F and ρ trade against each other)
+    near = mat.fresnel_nodes <= np.radians(30.0)
+    np.testing.assert_allclose(mat.diffuse[near, 0], 0.3, rtol=0.1)
 
 
 def test_save_load_round_trip(tmp_path):
