@@ -377,8 +377,14 @@ class _Fit:
                 r_[idx, o + idx], r_[idx, o + idx + 1], r_[idx, o + idx + 2] = \
                     lam, -2.0 * lam, lam
                 reg.append(r_)
-            reg = np.vstack(reg)
-            sol, _ = nnls(np.vstack((Aw, reg)), np.concatenate((bw, np.zeros(reg.shape[0]))),
+            full = np.vstack((Aw, np.vstack(reg)))
+            rhs = np.concatenate((bw, np.zeros(full.shape[0] - bw.size)))
+            # NNLS on the reduced system: with G = A^T A = R^T R (Cholesky),
+            # |A x - b|^2 = |R x - R^-T A^T b|^2 + const, the same minimiser on 2m rows
+            gram = full.T @ full
+            gram[np.diag_indices_from(gram)] += 1e-12 * np.trace(gram) / gram.shape[0]
+            chol = np.linalg.cholesky(gram)  # lower: G = L L^T, R = L^T
+            sol, _ = nnls(chol.T, np.linalg.solve(chol, full.T @ rhs),
                           maxiter=50 * A.shape[1])
             fres[:, k] = sol[:m]
             if with_diffuse:
