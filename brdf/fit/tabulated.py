@@ -9,7 +9,10 @@
   Fresnel and diffuse terms (:mod:`brdf.models.datadriven`), or the (θh, θd, φd) grid of
   :func:`brdf.store.bivariate.bivariate_from_material`;
 - scattered data (a measurement dataset, a dict, a path to one): the retro-reflection
-  samples are the pairs with angle(wi, wo) <= ``retro_tol`` (default 0.5°), binned on θ.
+  samples are the pairs with angle(wi, wo) <= ``retro_tol`` (default 8°: a goniometer's
+  detector hides its source near wi = wo), placed at the polar angle of their half vector;
+  pairs short of the exact retro-reflection are carried to it by the fitted model's ratio
+  f(h, h) / f(wi, wo), and the model refitted (twice).
 
 The result (:class:`TabulatedFit`) reports its metrics as a least-squares fit does
 (:func:`brdf.fit.losses.metrics` on the data, or on 4000 random pairs of a material
@@ -138,7 +141,7 @@ def _material_grid(material):
 
 
 def _retro_samples(fd, tol: float):
-    """(θ, values) of the pairs of ``fd`` with angle(wi, wo) <= tol (radians)."""
+    """(θh, values, wi, wo) of the pairs of ``fd`` with angle(wi, wo) <= tol (radians)."""
     cosang = np.clip(np.sum(fd.wi * fd.wo, axis=1), -1.0, 1.0)
     ang = np.arctan2(np.linalg.norm(np.cross(fd.wi, fd.wo), axis=1), cosang)
     sel = (ang <= tol) & (fd.wi[:, 2] > 0) & (fd.wo[:, 2] > 0)
@@ -147,7 +150,17 @@ def _retro_samples(fd, tol: float):
     nb = 1 if fd.values.ndim == 1 else fd.values.shape[1]
     v = fd.values[sel].reshape(int(sel.sum()), nb)
     m = fd.mask[sel].reshape(v.shape)
-    return theta, np.where(m, v, np.nan)
+    return theta, np.where(m, v, np.nan), fd.wi[sel], fd.wo[sel]
+
+
+def _to_retro(fitted, wi, wo) -> np.ndarray:
+    """f(h, h) / f(wi, wo) of the fitted model: carries a near-retro pair to the retro."""
+    h = wi + wo
+    h = h / np.linalg.norm(h, axis=1, keepdims=True)
+    a = np.asarray(fitted.eval(h, h), float).reshape(h.shape[0], -1)
+    b = np.asarray(fitted.eval(wi, wo), float).reshape(a.shape)
+    ok = (a > 0) & (b > 0)
+    return np.where(ok, a / np.where(ok, b, 1.0), 1.0)
 
 
 def fit_tabulated(spec: Any, data: Any, *, n_samples: int = 4000,
@@ -210,8 +223,8 @@ def fit_tabulated(spec: Any, data: Any, *, n_samples: int = 4000,
         if name == "datadriven":
             from ..models.datadriven import fit_datadriven_arrays
 
-            tol = float(opts.pop("retro_tol", np.radians(0.5)))
-            rt, rv = _retro_samples(fd, tol)
+            tol = float(opts.pop("retro_tol", np.radians(8.0)))
+            rt, rv, wi_r, wo_r = _retro_samples(fd, tol)
             values = np.where(fd.mask, fd.values, np.nan).reshape(fd.n_samples, -1)
             if rt.size == 0:
                 raise BRDFValueError(
@@ -222,6 +235,15 @@ def fit_tabulated(spec: Any, data: Any, *, n_samples: int = 4000,
                     "raise retro_tol")
             fitted, info = fit_datadriven_arrays(fd.wi, fd.wo, values, rt, rv,
                                                  traits=traits, **opts)
+            if rt.size and np.max(np.sum((wi_r - wo_r) ** 2, axis=1)) > 1e-12:
+                # a goniometer cannot measure wi = wo exactly (the detector hides the
+                # source): near-retro pairs are carried to the retro-reflection at their
+                # half vector by the fitted model's ratio, and the model refitted
+                for _ in range(2):
+                    fitted, info = fit_datadriven_arrays(
+                        fd.wi, fd.wo, values, rt, rv * _to_retro(fitted, wi_r, wo_r),
+                        traits=traits, **opts)
+                info["retro_corrected"] = True
         else:
             from ..store.bivariate import bivariate_from_samples
 

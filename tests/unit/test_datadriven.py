@@ -133,6 +133,30 @@ def test_campaign_recovers_ndf_and_values(name, d_true, tmp_path):
     assert np.max(mat.diffuse) / np.pi < 1e-4 * y.max()
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name,d_true,alpha", [("ggx", ggx_d, 0.1), ("beckmann", beckmann_d, 0.3)])
+def test_goniometer_campaign(name, d_true, alpha, tmp_path):
+    """`brdf generate` cannot measure wi = wo (its detector hides the source within 6°):
+    the near-retro pairs, carried to the retro-reflection, still give D and f_r to 1 %."""
+    out = tmp_path / "campaign.h5"
+    assert main(["generate", "--model", name, "--param", f"alpha={alpha}", "--plan", "grid",
+                 "--plan-param", "theta_i=0:80:2", "--plan-param", "theta_o=0:80:2",
+                 "--plan-param", "phi_o=0,180", "--wavelengths", "none", "--ideal",
+                 "--noise", "none", "--seed", "0", "-o", str(out), "-q"]) == 0
+    r = fit_tabulated("datadriven", out)
+    assert r.info["retro_corrected"]
+    truth = models.create(name, alpha=alpha)
+    th = np.radians(np.arange(0.0, 76.5, 0.5))  # the half vectors of the near-retro pairs
+    w = geo.spherical_to_direction(th, np.zeros_like(th))
+    fr = truth.eval(w, w)
+    s = fr > 1e-3 * fr.max()
+    np.testing.assert_allclose(r.material.ndf.d(th[s])[:, 0], d_true(th[s], alpha), rtol=1e-2)
+    d = measure.open(out)
+    wi, wo, y = np.asarray(d.wi), np.asarray(d.wo), np.asarray(d.values).reshape(-1)
+    keep = y > 1e-3 * y.max()
+    np.testing.assert_allclose(r.material.eval(wi[keep], wo[keep]), y[keep], rtol=1e-2)
+
+
 def test_lambert_plus_ggx_values(tmp_path):
     truth = models.create("lambert", albedo=0.3) + models.create("ggx", alpha=0.2)
     path, wi, wo, y = _campaign(truth, tmp_path)
