@@ -34,7 +34,7 @@ import numpy as np
 from .. import _hdf5
 from .._atomic import file_lock
 from .._json import to_jsonable
-from ..errors import BRDFFormatError, BRDFValueError
+from ..errors import BRDFFormatError, BRDFTypeError, BRDFValueError
 
 __all__ = ["fit_tabulated", "TabulatedFit", "TABULATED_MODELS", "is_tabulated"]
 
@@ -304,6 +304,8 @@ class TabulatedFit:
         t = material.traits
         self.channels = tuple(t.channels)
         self.colour_space = t.colour_space
+        #: the bands (nm) of a spectral fit, else None (as FitResult.wavelengths)
+        self.wavelengths = np.asarray(t.wavelengths, float) if t.is_spectral else None
         self.message = (f"{kind} table: {self.size_bytes} bytes"
                         + (f"; reduction max rel. error {info['reduction']['max_rel_error']:.3g}"
                            if "reduction" in info else ""))
@@ -318,6 +320,14 @@ class TabulatedFit:
 
     def eval(self, wi, wo, wavelength=None, x=None, y=None):
         return self.material.eval(wi, wo, wavelength, x, y)
+
+    @property
+    def model(self):
+        """A tabulated fit has tables, no analytic model: one clear error for those who ask."""
+        raise BRDFTypeError(
+            f"the {self.kind} fit is a tabulated material (tables, no parameters): it renders, "
+            "plots and exports, but cannot seed a parametric fit or `brdf sample`; fit an "
+            "analytic model (e.g. --model lambert+ggx) for that")
 
     def arrays(self) -> dict:
         """The tables that define the material (what the fit file stores)."""

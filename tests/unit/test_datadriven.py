@@ -250,10 +250,18 @@ def test_bivariate_from_samples_median():
 
 
 @pytest.mark.slow
-def test_shared_rgl_fit_beats_one_lobe_rmse(shared_data):
-    """On the shared satin, the data-driven fit's rmse is below lambert+ggx's (0.80 sr^-1)."""
+@pytest.mark.parametrize("model,bound", [("datadriven", 3.0), ("bivariate", 1.0)])
+def test_shared_satin_colour(model, bound, shared_data, tmp_path, capsys):
+    """The render of each fit against the satin file's: dE00 median under D65 (lambert+ggx:
+    5.6 measured, docs/models.md) below ``bound``."""
     path = shared_data / "rgl" / "satin_rosaline_rgb.bsdf"
-    r = fit_tabulated("datadriven", path)
-    assert r.material.traits.is_rgb and r.rmse < 0.8
-    b = fit_tabulated("bivariate", path)
-    assert b.rmse < r.rmse
+    out = tmp_path / "fit.h5"
+    assert main(["fit", str(path), "--model", model, "-o", str(out), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["render", "--material", str(out), "--reference", str(path), "--light",
+                 "D65:1:1,1,2", "--size", "64x64", "--no-compare", "-o",
+                 str(tmp_path / "r.exr"), "--json", "-q"]) == 0
+    import json
+
+    de = json.loads(capsys.readouterr().out)["dE00_vs_reference"]
+    assert de["median"] < bound
