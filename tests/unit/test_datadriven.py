@@ -113,8 +113,9 @@ def _campaign(truth, tmp_path):
     return path, wi, wo, y
 
 
-@pytest.mark.parametrize("name,d_true", [("ggx", ggx_d), ("beckmann", beckmann_d)])
-def test_campaign_recovers_ndf_and_values(name, d_true, tmp_path):
+@pytest.mark.parametrize("name,d_true,lam_true", [("ggx", ggx_d, ggx_lambda),
+                                                   ("beckmann", beckmann_d, beckmann_lambda)])
+def test_campaign_recovers_ndf_and_values(name, d_true, lam_true, tmp_path):
     alpha = 0.3
     truth = models.create(name, alpha=alpha)
     path, wi, wo, y = _campaign(truth, tmp_path)
@@ -126,6 +127,10 @@ def test_campaign_recovers_ndf_and_values(name, d_true, tmp_path):
     fr = truth.eval(w, w)
     sampled = fr > 1e-3 * fr.max()
     np.testing.assert_allclose(mat.ndf.d(th[sampled])[:, 0], d_true(th[sampled], alpha),
+                               rtol=1e-2)
+    # the projected area of the recovered NDF: cos θ (1 + Λ) of the truth
+    ts = np.radians(np.arange(1.0, 80.5, 0.5))
+    np.testing.assert_allclose(mat.ndf.sigma(ts)[:, 0], np.cos(ts) * (1 + lam_true(ts, alpha)),
                                rtol=1e-2)
     keep = y > 1e-3 * y.max()
     np.testing.assert_allclose(mat.eval(wi[keep], wo[keep]), y[keep], rtol=1e-2)
