@@ -270,3 +270,31 @@ def test_shared_satin_colour(model, bound, shared_data, tmp_path, capsys):
 
     de = json.loads(capsys.readouterr().out)["dE00_vs_reference"]
     assert de["median"] < bound
+
+
+def test_from_store_table_and_spectral_campaign(tmp_path):
+    """A store table is a material source (the bivariate fit reports its reduction error);
+    a spectral campaign gets one NDF, F and ρ per band."""
+    th = np.radians(np.linspace(0, 85, 18))
+    pd = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    truth = models.create("lambert", albedo=0.3) + models.create("ggx", alpha=0.3)
+    table = truth.tabulate([Axis("theta_i", th), Axis("theta_o", th), Axis("phi_d", pd)])
+    b = fit_tabulated("bivariate", table)
+    assert b.info["reduction"]["kinds"] == ["bivariate"]
+    assert b.info["reduction"]["max_rel_error"] < 0.5
+    d = fit_tabulated("datadriven", table)
+    assert d.metrics["rel_error_median"] < 0.05  # against the table's interpolated values
+    wl = np.array([450.0, 550.0, 650.0])
+    spec = models.create("ggx", alpha=0.2, eta=[1.2, 0.9, 0.3], k=[2.0, 3.0, 4.0])
+    th1 = np.radians(np.arange(0.0, 81.0, 1.0))
+    w = geo.spherical_to_direction(th1, np.zeros_like(th1))
+    ti = np.radians(np.arange(0.0, 81.0, 5.0))
+    a, bb, c = (x.ravel() for x in np.meshgrid(ti, ti, np.radians([0.0, 90.0, 180.0]),
+                                               indexing="ij"))
+    wi = np.concatenate((w, geo.spherical_to_direction(a, np.zeros_like(a))))
+    wo = np.concatenate((w, geo.spherical_to_direction(bb, c)))
+    y = spec.eval(wi, wo, wl)
+    r = fit_tabulated("datadriven", {"wi": wi, "wo": wo, "values": y, "wavelengths": wl})
+    assert r.material.traits.is_spectral and r.material.ndf.n_channels == 3
+    keep = y > 1e-3 * y.max()
+    np.testing.assert_allclose(r.material.eval(wi, wo)[keep], y[keep], rtol=1e-2)
