@@ -5,7 +5,7 @@
 
 - a material (an RGL ``.bsdf``, a MERL ``.binary``, a store table, a fit result, any
   object of the material contract): evaluated where the model needs it, the
-  retro-reflection f_r(ω, ω) at the NDF nodes (θ <= 87°) and a (θh, θd, φd) grid for the
+  retro-reflection f_r(ω, ω) at the NDF nodes (θ <= 89°) and a (θh, θd, φd) grid for the
   Fresnel and diffuse terms (:mod:`brdf.models.datadriven`), or the (θh, θd, φd) grid of
   :func:`brdf.store.bivariate.bivariate_from_material`;
 - scattered data (a measurement dataset, a dict, a path to one): the retro-reflection
@@ -43,7 +43,7 @@ TABULATED_MODELS = {  # options per model; brdf.models.registry.TABULATED names 
     "datadriven": ("n_theta_h", "n_theta_d", "shadowing", "diffuse", "loss", "retro_tol"),
     "bivariate": ("n_theta_h", "n_theta_d", "n_phi_d", "statistic"),
 }
-_THETA_MAX = np.radians(87.0)
+_THETA_MAX = np.radians(89.0)
 
 
 def is_tabulated(spec: Any) -> bool:
