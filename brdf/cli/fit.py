@@ -57,7 +57,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="model spec: lambert+ggx, ggx:fresnel=schlick, "
                             "lambert+ggx:alpha=0.1, JSON, a .json file or a fit result "
                             "(its model seeds the fit); a microfacet lobe beside a diffuse "
-                            "one is a dielectric coat, alone a conductor (repeatable)")
+                            "one is a dielectric coat, alone a conductor (repeatable); "
+                            "datadriven or bivariate: a tabulated model (Dupuy 2015 / "
+                            "Romeiro 2008, brdf.fit.tabulated), alone")
     which.add_argument("--all", action="store_true",
                        help="fit every model of brdf.models.available() and lambert + each "
                             "glossy one")
