@@ -298,3 +298,18 @@ def test_from_store_table_and_spectral_campaign(tmp_path):
     assert r.material.traits.is_spectral and r.material.ndf.n_channels == 3
     keep = y > 1e-3 * y.max()
     np.testing.assert_allclose(r.material.eval(wi, wo)[keep], y[keep], rtol=1e-2)
+
+
+@pytest.mark.parametrize("name", ["satin_rosaline_rgb", "paper_white_rgb"])
+def test_sigma_matches_rgl_files(name, shared_data):
+    """The RGL files carry an NDF and its projected area σ computed by Dupuy & Jakob's
+    pipeline (on θ = (π/2) u², the nodes of :func:`default_nodes`): the σ this module
+    computes from the file's NDF matches the file's σ to 3e-4 (measured 1.3e-4, 1.7e-4)."""
+    from brdf import io
+
+    m = io.load(shared_data / "rgl" / f"{name}.bsdf")
+    ndf = np.asarray(m.fields["ndf"], float)[0]
+    sigma = np.asarray(m.fields["sigma"], float)[0]
+    nodes = default_nodes(ndf.size)
+    mine = TabulatedNDF(nodes, ndf).sigma(nodes)[:, 0]
+    np.testing.assert_allclose(mine, sigma, rtol=3e-4)
