@@ -64,7 +64,8 @@ def model_class(name: str) -> type[Model]:
     if name in TABULATED:
         raise BRDFKeyError(
             f"{name!r} is a tabulated model ({TABULATED[name]}): it has tables, not "
-            f"parameters; make one with `brdf fit DATA --model {name} -o fit.h5` "
+            f"parameters, and is not a lobe of a sum; fit it alone: `brdf fit DATA --model "
+            f"{name} -o fit.h5` "
             "(brdf.fit.tabulated.fit_tabulated)")
     try:
         return _REGISTRY[name]
