@@ -63,7 +63,7 @@ def model_class(name: str) -> type[Model]:
         raise BRDFTypeError(f"model name must be a string; got {describe(name)}")
     if name in TABULATED:
         raise BRDFKeyError(
-            f"{name!r} is a tabulated model ({TABULATED[name]}): it has tables, not "
+            f"model {name!r} is a tabulated model ({TABULATED[name]}): it has tables, not "
             f"parameters, and is not a lobe of a sum; fit it alone: `brdf fit DATA --model "
             f"{name} -o fit.h5` "
             "(brdf.fit.tabulated.fit_tabulated)")
