@@ -24,7 +24,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from .errors import BRDFFileLockedError
+from .errors import BRDFFileLockedError, BRDFValueError
 
 __all__ = ["atomic_path", "file_lock", "remove_stale_temporaries", "LOCK_TIMEOUT"]
 
@@ -91,12 +91,17 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None) -> Iterato
     'hello'
     """
     target = Path(target)
+    if target.is_dir():
+        raise BRDFValueError(f"path {str(target)!r} is a folder; expected the path of a file")
     folder = target.parent if str(target.parent) else Path(".")
     folder.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(target)
-    fd, tmp_name = tempfile.mkstemp(
-        prefix=f".{target.name}.{os.getpid()}.", suffix=suffix or ".tmp", dir=folder
-    )
+    try:
+        fd, tmp_name = tempfile.mkstemp(
+            prefix=f".{target.name}.{os.getpid()}.", suffix=suffix or ".tmp", dir=folder
+        )
+    except OSError as exc:  # e.g. a target in /proc: name the target, not the temporary
+        raise OSError(exc.errno, exc.strerror, str(target)) from None
     os.close(fd)
     tmp = Path(tmp_name)
     # mkstemp creates the file 0600; give it the mode of the file it replaces, or the

@@ -403,3 +403,15 @@ def test_a_path_that_is_not_a_file_is_named_for_what_it_is(kind, command, tmp_pa
     line = _one_line_failure(capsys, argv, words)
     if kind != "missing":
         assert "no such file" not in line
+
+
+def test_api_saves_onto_a_folder_or_proc_name_the_target(tmp_path):
+    from brdf._atomic import atomic_path
+
+    with pytest.raises(BRDFValueError, match="is a folder"), atomic_path(tmp_path):
+        pass
+    if os.path.isdir("/proc/self"):
+        with pytest.raises(OSError) as exc, atomic_path("/proc/brdf-test.h5"):
+            pass
+        assert exc.value.filename == "/proc/brdf-test.h5"
+    assert [p.name for p in tmp_path.iterdir()] == []  # no temporary left behind
