@@ -9,6 +9,11 @@ target removes those of processes that no longer run (a ``kill -9`` mid-save).
 :func:`file_lock` serialises the processes that update one file in place (fit-result
 collections, chain files, texel maps): ``fcntl.flock`` on a sidecar
 ``.<name>.lock``; a second writer waits up to a bound, then gets one clear line.
+A lock file is opened with ``O_NOFOLLOW`` and must be a regular file
+(:func:`open_lock_file`): a symbolic link planted at ``.<name>.lock`` would otherwise
+make the writer create whatever file it points to.
+:func:`flock_wait` is the bounded wait both share with the compiled-kernel cache
+(:mod:`brdf._kernel_cache`).
 """
 
 from __future__ import annotations
@@ -18,15 +23,23 @@ import errno
 import fcntl
 import os
 import re
+import stat
 import tempfile
 import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from .errors import BRDFFileLockedError
+from .errors import BRDFFileLockedError, BRDFValueError
 
-__all__ = ["atomic_path", "file_lock", "remove_stale_temporaries", "LOCK_TIMEOUT"]
+__all__ = [
+    "atomic_path",
+    "file_lock",
+    "remove_stale_temporaries",
+    "open_lock_file",
+    "flock_wait",
+    "LOCK_TIMEOUT",
+]
 
 #: seconds a writer waits for another process's lock (``BRDF_LOCK_TIMEOUT`` overrides)
 LOCK_TIMEOUT = 120.0
@@ -169,28 +182,70 @@ def file_lock(target: str | os.PathLike, timeout: float | None = None) -> Iterat
             os.close(entry[0])
 
 
+def open_lock_file(lock: str | os.PathLike) -> int:
+    """Open (creating it when absent) the lock file ``lock``; returns the descriptor.
+
+    The last path component is never followed (``O_NOFOLLOW``) and what is opened must
+    be a regular file: a symbolic link, a FIFO, a device or a folder named like the
+    lock is refused, so a planted ``.<name>.lock -> /elsewhere/x`` cannot make a writer
+    create or open ``/elsewhere/x``.  Nothing is ever written to a lock file.
+
+    Raises
+    ------
+    BRDFValueError
+        ``lock`` is a symbolic link or not a regular file.
+    """
+    flags = os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
+    refuse = (
+        f"lock file {str(lock)!r} is a symbolic link or not a regular file; expected "
+        "a plain file (or none): remove it if no brdf process is writing there"
+    )
+    try:
+        fd = os.open(lock, flags, 0o666)
+    except OSError as exc:
+        if exc.errno in (errno.ELOOP, errno.EISDIR, errno.ENXIO, errno.EMLINK):
+            raise BRDFValueError(refuse) from None
+        raise
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise BRDFValueError(refuse)
+    return fd
+
+
+def flock_wait(fd: int, wait: float, shared: bool = False) -> bool:
+    """``fcntl.flock`` ``fd`` (exclusive, or shared), polling for at most ``wait``
+    seconds; returns whether the lock is held (False: another process kept it)."""
+    deadline = time.monotonic() + wait
+    delay = 0.002
+    mode = (fcntl.LOCK_SH if shared else fcntl.LOCK_EX) | fcntl.LOCK_NB
+    while True:
+        try:
+            fcntl.flock(fd, mode)
+            return True
+        except OSError as exc:
+            if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(delay)
+        delay = min(0.05, delay * 2)
+
+
 def _acquire(lock: Path, target: Path, wait: float) -> int:
     """flock ``lock`` (created on need); a sidecar removed by its last holder is made anew."""
     deadline = time.monotonic() + wait
-    delay = 0.002
     while True:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
+        fd = open_lock_file(lock)
+        if not flock_wait(fd, max(0.0, deadline - time.monotonic())):
             os.close(fd)
-            if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
-                raise
-            if time.monotonic() >= deadline:
-                raise BRDFFileLockedError(
-                    f"path {str(target)!r} is being written by another process (lock "
-                    f"{lock.name} held for more than {wait:g} s); wait for it to finish "
-                    "or write to another file") from None
-            time.sleep(delay)
-            delay = min(0.05, delay * 2)
-            continue
+            raise BRDFFileLockedError(
+                f"path {str(target)!r} is being written by another process (lock "
+                f"{lock.name} held for more than {wait:g} s); wait for it to finish "
+                "or write to another file"
+            )
         try:
-            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+            st, now = os.fstat(fd), os.lstat(lock)  # lstat: the entry itself, not a target
+            same = (st.st_dev, st.st_ino) == (now.st_dev, now.st_ino)
         except FileNotFoundError:
             same = False
         if same:

@@ -9,8 +9,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from ._jit import njit
 from .errors import BRDFTypeError, BRDFValueError
 
 __all__ = [

@@ -16,17 +16,39 @@ the source (a working tree), :func:`drop_stale_kernels` therefore removes every 
 kernel of the package when any source file that defines kernels changed since the cache
 was written (their sizes and modification times: one ``stat`` a file at import).
 
+Several processes share one cache (a process pool, dask workers, a test run beside a
+CLI run, several users of one install), and numba's own cache is not safe for that: two
+processes saving specialisations of one function at once can leave its index pointing
+one specialisation at another's machine code (numba/numba#4807, numba/numba#10128,
+cta-observatory/ctapipe#2837; issue 26 saw a Beckmann lobe return GGX values).  Every
+kernel is therefore made with :func:`njit`, numba's ``njit`` with
+:class:`brdf._kernel_cache.SafeFunctionCache`: an inter-process file lock around the
+cache's loads and saves, and a check on every load that the stored entry is the
+specialisation asked for (its own key is stored with it), so a mixed-up entry is
+recompiled, never run.  A per-version folder would not help (the processes racing are
+of one version), nor would warming once (a new dtype or size compiles later, in any
+process).  :func:`compiling_alone` lets the first of a pool's workers compile while the
+others wait, then load (saves compile time; the safety is the cache's).
+
 This module does not import numba (``brdf --version`` stays instant).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 
-__all__ = ["configure_cache", "fallback_cache_dir", "drop_stale_kernels"]
+__all__ = [
+    "configure_cache",
+    "fallback_cache_dir",
+    "drop_stale_kernels",
+    "njit",
+    "cache_folder",
+    "compiling_alone",
+]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _STAMP = "numba-sources.stamp"
@@ -159,3 +181,76 @@ def configure_cache() -> str | None:
     if numba_config is not None:  # numba read the environment already
         numba_config.CACHE_DIR = path
     return path
+
+
+def njit(*args, **kwargs):
+    """numba's ``njit`` whose ``cache=True`` is the concurrent-safe cache
+    (:class:`brdf._kernel_cache.SafeFunctionCache`); the same arguments, used the same
+    ways (``@njit``, ``@njit(cache=True, ...)``).
+
+    Examples
+    --------
+    >>> from brdf._jit import njit
+    >>> @njit(cache=True)
+    ... def twice(x):
+    ...     return 2 * x
+    >>> twice(3)
+    6
+    """
+    import numba
+
+    from ._kernel_cache import SafeFunctionCache
+
+    if len(args) == 1 and callable(args[0]) and not kwargs:
+        return njit()(args[0])
+    cache = bool(kwargs.pop("cache", False))
+
+    def decorate(fn):
+        disp = numba.njit(*args, **kwargs)(fn)
+        if cache:
+            disp._cache = SafeFunctionCache(disp.py_func)  # what enable_caching() sets
+        return disp
+
+    return decorate
+
+
+def cache_folder(environ: Mapping[str, str] = os.environ) -> Path:
+    """The folder that holds (the root of) the toolkit's cached kernels:
+    ``NUMBA_CACHE_DIR``, else ``brdf/__pycache__`` when writable, else numba's user
+    cache folder (see :func:`fallback_cache_dir`)."""
+    if environ.get("NUMBA_CACHE_DIR"):
+        return Path(environ["NUMBA_CACHE_DIR"])
+    if _writable(_PACKAGE_DIR / "__pycache__"):
+        return _PACKAGE_DIR / "__pycache__"
+    return _numba_user_cache(environ)
+
+
+@contextlib.contextmanager
+def compiling_alone(wait: float = 600.0) -> Iterator[bool]:
+    """Run the block (which compiles or loads kernels) in the first process to come,
+    while later ones wait for it to finish; then they run it together (their kernels
+    load from the cache the first one filled).  Yields whether this process went first.
+
+    An exclusive, then shared ``flock`` on ``.brdf-compile.lock`` in
+    :func:`cache_folder`; without a usable lock (read-only folder, a planted link,
+    ``wait`` seconds passed) the block runs anyway: the lock saves compile time, the
+    cache's own checks keep the kernels right.
+    """
+    from ._atomic import flock_wait, open_lock_file
+
+    folder = cache_folder()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = open_lock_file(folder / ".brdf-compile.lock")
+    except (OSError, ValueError):
+        yield False
+        return
+    try:
+        first = flock_wait(fd, 0.0)  # nobody compiling: this process compiles
+        if not first and flock_wait(fd, wait, shared=True):  # wait for the one that is
+            import fcntl
+
+            fcntl.flock(fd, fcntl.LOCK_UN)
+        yield first
+    finally:
+        os.close(fd)

@@ -10,7 +10,9 @@ rounding (tests check 1e-13 relative).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from brdf._jit import njit
 
 __all__ = ["matmul_n3", "MIN_ELEMENTS"]
 

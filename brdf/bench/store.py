@@ -16,8 +16,8 @@ time <= 2).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from .._threads import numba_threads
 from ._schema import make_entry, series
 from ._timing import interleaved

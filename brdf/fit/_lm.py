@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..models.kernels import _fresnel_grad, _geometry_grad, constants
 
 _OPTS = dict(error_model="numpy", fastmath=False, cache=True)

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..models.kernels import _fresnel_grad, _geometry
 from ._lm import _K, _OPTS, ALPHA, KD, PA, PB, _fresnel_chain
 

@@ -45,8 +45,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from .._jit import njit
 from ..models.kernels import FRESNEL_KINDS
 from ._lm import _OPTS, ALPHA, FTOL, KD, PA, PB, XTOL, _accumulate, _free, _lm
 from ._lm_init import GOLDEN_STEPS, _grid_cost, _polish

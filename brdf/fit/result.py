@@ -80,6 +80,8 @@ class FitResult:
     options: dict = field(default_factory=dict)
     channels: tuple = ()
     colour_space: str | None = None
+    #: the file this result was read from (:func:`load_result`); ``None`` for a new fit
+    loaded_from: Path | None = field(default=None, compare=False, repr=False)
 
     # --------------------------------------------------------- as a material
     @property
@@ -282,7 +284,22 @@ class FitResult:
 
     # ------------------------------------------------------------- storage
     def default_path(self) -> Path:
-        """``<data stem>.fit.h5`` beside the data file."""
+        """``<data stem>.fit.h5`` beside the data file, for a fit made in this process.
+
+        A result read back from a file (:func:`load_result`) has no default: the data
+        path stored in that file is a record of where its data came from, and a file
+        handed over by someone else must not decide where this process writes.
+
+        Raises
+        ------
+        BRDFValueError
+            The data did not come from a file, or the result was read from a file.
+        """
+        if self.loaded_from is not None:
+            raise BRDFValueError(
+                f"this fit was read from {str(self.loaded_from)[:80]!r}; the data path "
+                "stored in it is a record, not a place to write: give save() a path"
+            )
         if self.data_path is None:
             raise BRDFValueError(
                 "this fit's data did not come from a file; give save() a path"
@@ -296,7 +313,8 @@ class FitResult:
         Parameters
         ----------
         path : str or Path, optional
-            Target file; default :meth:`default_path` (beside the data).
+            Target file; default :meth:`default_path` (beside the data; required for a
+            result read from a file).
         name : str, optional
             Group name; default the model type.
 
@@ -443,6 +461,7 @@ def _from_dict(d: dict, theta, cov, corr, wl, path: Path) -> FitResult:
         fit_status=str(d.get("fit_status") or ("converged" if d.get("converged")
                                                else "not converged")),
         diagnosis=d.get("diagnosis") or {},
+        loaded_from=path,
     )
 
 

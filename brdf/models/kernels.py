@@ -26,9 +26,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from .._checks import UNIT_TOL32, UNIT_TOL64
+from .._jit import njit
 from ..geometry import HORIZON_COS
 
 __all__ = ["constants", "mf_spectral", "mf_spectral_serial", "mf_paired", "mf_paired_serial",

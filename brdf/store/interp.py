@@ -27,8 +27,8 @@ range.  Periodic axes are never out of range.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..errors import BRDFValueError
 from .axes import Axis
 

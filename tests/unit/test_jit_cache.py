@@ -1,5 +1,6 @@
-"""numba kernels are cached on disk: every @njit says cache=True, a new process loads
-them instead of compiling, and a read-only install still finds a cache folder."""
+"""numba kernels are cached on disk: every @njit says cache=True (through brdf._jit.njit:
+the concurrent-safe cache), a new process loads them instead of compiling, a cache entry of
+another specialisation is never run, and a read-only install still finds a cache folder."""
 
 from __future__ import annotations
 
@@ -9,6 +10,9 @@ import os
 import pkgutil
 import subprocess
 import sys
+import textwrap
+import threading
+import time
 from pathlib import Path
 
 import numba
@@ -17,7 +21,8 @@ from numba.core.caching import NullCache
 
 import brdf
 import spectra
-from brdf._jit import fallback_cache_dir
+from brdf._jit import compiling_alone, fallback_cache_dir
+from brdf._kernel_cache import SafeFunctionCache
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -40,6 +45,8 @@ def test_every_kernel_is_cached_on_disk():
     assert "brdf.models.kernels.mf_spectral" in found and "spectra._matmul._kernel" in found
     uncached = [name for name, d in found.items() if isinstance(d._cache, NullCache)]
     assert uncached == [], f"@njit without cache=True: {uncached}"
+    unsafe = [name for name, d in found.items() if not isinstance(d._cache, SafeFunctionCache)]
+    assert unsafe == [], f"numba's njit instead of brdf._jit.njit: {unsafe}"
 
 
 def _yes(path: Path) -> bool:
@@ -124,3 +131,68 @@ def test_stale_kernels_dropped_when_a_kernel_source_changes(tmp_path):
     os.utime(callee, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
     assert drop_stale_kernels(pkg) == 4
     assert not list(pkg.rglob("*.nb[ic]"))
+
+
+_TOY = """
+from {module} import njit
+def make(k):
+    @njit(cache=True)
+    def scale(x):
+        return x * k
+    return scale
+double, triple = make(2.0), make(3.0)  # two closures: one index file, two entries
+"""
+
+
+def _toy_run(folder: Path, env: dict) -> list[float]:
+    code = "import toy; print(toy.double(1.0), toy.triple(1.0))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=folder, env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return [float(v) for v in out.split()]
+
+
+@pytest.mark.parametrize("module, after", [("numba", [3.0, 2.0]), ("brdf._jit", [2.0, 3.0])])
+def test_an_entry_of_another_specialisation_is_refused(tmp_path, module, after):
+    """The state numba's unlocked cache writers leave (numba/numba#4807, #10128): the index
+    sends one closure's key to the other's data file.  Stock numba runs the wrong code
+    (the first case shows the mix-up is real); brdf._jit.njit sees the stored key differ
+    and recompiles.  The full kernels: tests/regression/test_kernel_cache_race.py."""
+    from tests.regression.test_kernel_cache_race import _mix_up
+
+    (tmp_path / "toy.py").write_text(textwrap.dedent(_TOY.format(module=module)))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"),
+           "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+    assert _toy_run(tmp_path, env) == [2.0, 3.0]  # compiled, saved
+    assert _mix_up(tmp_path / "numba") == 2
+    assert _toy_run(tmp_path, env) == after
+
+
+def test_the_first_process_compiles_alone_the_others_wait(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
+    events = []
+    inside = threading.Event()
+
+    def first():
+        with compiling_alone() as alone:
+            events.append(("first", alone))
+            inside.set()
+            time.sleep(0.4)
+            events.append(("first done", alone))
+
+    t = threading.Thread(target=first)
+    t.start()
+    inside.wait(10)
+    with compiling_alone() as alone:  # a second open file: flock sees another holder
+        events.append(("second", alone))
+    t.join()
+    assert events == [("first", True), ("first done", True), ("second", False)]
+    assert (tmp_path / "numba" / ".brdf-compile.lock").is_file()
+
+
+def test_a_planted_compile_lock_link_is_not_followed(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
+    (tmp_path / "numba").mkdir()
+    (tmp_path / "numba" / ".brdf-compile.lock").symlink_to(tmp_path / "victim")
+    with compiling_alone() as alone:  # runs the block anyway, without the lock
+        assert alone is False
+    assert not (tmp_path / "victim").exists()

@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..._jit import njit
 from ...models.kernels import FRESNEL_KINDS, _fresnel, constants
 from . import kernel
 

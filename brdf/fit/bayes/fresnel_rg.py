@@ -28,7 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ..._jit import njit
 
 __all__ = ["rg_to_eta_k", "eta_k_to_rg", "log_jacobian", "rg_to_eta_k_fast",
            "uniform_log_prior"]

@@ -30,8 +30,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ..._jit import njit
 from ...models.kernels import _beckmann_m, _fresnel, _unit_pair
 
 __all__ = ["geometry", "loglike", "BLOCK", "N_GEO"]

@@ -37,9 +37,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from scipy.special import gammaln
 
+from ..._jit import njit
 from ...errors import BRDFValueError
 from ..data import FitData
 from ..layout import Layout, with_values

@@ -225,6 +225,10 @@ def fit_texels(
         An unknown model name.
     MissingDependencyError
         dask (or distributed, for a cluster) is not installed.
+    BRDFFileLockedError
+        Another run held ``output`` for longer than the lock wait
+        (:func:`brdf.fit.texels.maps.run_lock`; a shorter run is waited for, then
+        resumed).
 
     Examples
     --------
@@ -267,13 +271,14 @@ def fit_texels(
     job = _Job(Path(output), src, model_dict, labels, names, loss, options, block or 0, mc)
     run = _RunOptions(scheduler, workers, resume, overwrite, progress, fsync, on_block)
     try:
-        if block is None:
-            from .batched import covers
+        with _maps.run_lock(job.output):  # a second run into this file waits, then resumes
+            if block is None:
+                from .batched import covers
 
-            largest = MAX_BLOCK_COMPILED if covers(mdl, options) else MAX_BLOCK
-            job.block = _auto_block(job.output, resume, overwrite, src, client, workers,
-                                    largest)
-        return _fit_all(job, run, client, t_start)
+                largest = MAX_BLOCK_COMPILED if covers(mdl, options) else MAX_BLOCK
+                job.block = _auto_block(job.output, resume, overwrite, src, client, workers,
+                                        largest)
+            return _fit_all(job, run, client, t_start)
     finally:
         if client is not None and client is not scheduler:  # a client we opened
             client.close()

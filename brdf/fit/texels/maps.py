@@ -48,7 +48,7 @@ from ...errors import BRDFKeyError, BRDFValueError
 from ...timestamps import utc_now as _now
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "STATUS", "NOT_RUN", "NO_DATA", "FAILED", "create",
-           "MapsWriter", "TexelMaps", "load_maps", "read_meta"]
+           "MapsWriter", "TexelMaps", "load_maps", "read_meta", "run_lock"]
 
 FORMAT = _hdf5.format_name("texel-maps")  # earlier versions wrote "brdf-texel-maps"
 WRITER_WAIT = 5.0  # seconds a second writer waits for the lock before one clear line
@@ -144,6 +144,21 @@ def create(path: str | os.PathLike, *, x: np.ndarray, y: np.ndarray, labels: lis
         if mcmc is not None:
             _create_mcmc(f, mcmc)
     return path
+
+
+def run_lock(path: str | os.PathLike, timeout: float | None = None):
+    """The lock one per-texel run holds on its maps file from the first look at it (the
+    resume check, the block size) to the last block: a second run into the same file
+    waits for the first to finish (as the fit-result and chain writers do: at most
+    :data:`brdf._atomic.LOCK_TIMEOUT` s, ``BRDF_LOCK_TIMEOUT`` overrides), then resumes
+    it.  Re-entrant, so :func:`create` and :class:`MapsWriter` inside it do not wait.
+
+    Raises
+    ------
+    BRDFFileLockedError
+        The other run held the file for the whole wait.
+    """
+    return file_lock(path, timeout=timeout)
 
 
 def _create_mcmc(f, mcmc: dict) -> None:
