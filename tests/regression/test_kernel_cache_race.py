@@ -159,7 +159,7 @@ def _spawn(job: dict, env: dict) -> subprocess.Popen:
     )
 
 
-def _finish(procs, timeout: float = 280.0) -> list[dict]:
+def _finish(procs, timeout: float = 900.0) -> list[dict]:
     out = []
     for p in procs:
         stdout, stderr = p.communicate(timeout=timeout)
@@ -187,7 +187,8 @@ def _load_and_check(tmp_path: Path, env: dict, work) -> tuple[list[str], list[di
     return bad, stats
 
 
-@pytest.mark.slow  # ~1-3 min: four processes compile the kernels cold, two load them
+@pytest.mark.slow  # four processes compile the kernels cold, two load them: 442 s at
+# load 13-15 on 2 cores (2026-12-21)
 def test_racing_compilers_leave_a_cache_that_gives_every_kind_right(tmp_path):
     cache = tmp_path / "numba"
     env = _env(cache)
@@ -242,7 +243,7 @@ def _mix_up(cache: Path) -> int:
     return moved
 
 
-@pytest.mark.slow  # ~40 s: one process compiles, one loads the mixed-up cache
+@pytest.mark.slow  # 84 s at load ~14: one process compiles, one loads the mixed-up cache
 def test_an_entry_pointing_at_another_specialisation_is_not_run(tmp_path):
     cache = tmp_path / "numba"
     env = _env(cache)

@@ -97,9 +97,15 @@ def _warm_worker(barrier=None) -> None:
     """Pool initializer: import the fitting code and run one tiny Lambert + GGX block
     fit (checks, layout, the compiled solver loaded from numba's cache, the standard
     errors) once per worker process, while the pool starts, rather than inside its
-    first task."""
+    first task.
+
+    The workers start together: on a cold cache the first compiles the kernels while
+    the others wait (:func:`brdf._jit.compiling_alone`), then load them from the cache
+    instead of compiling the same code each; the cache is safe for concurrent
+    processes either way (:mod:`brdf._kernel_cache`)."""
     import numpy as np
 
+    from ..._jit import compiling_alone
     from ..least_squares import resolve_model
     from .fit import _labels_and_names, fit_block
     from .sources import open_texels
@@ -118,7 +124,8 @@ def _warm_worker(barrier=None) -> None:
     spec = open_texels(data).spec(0, 1)
     spec.meta = dict(spec.meta, ny=1)
     labels, _ = _labels_and_names(resolve_model(model), data["wavelengths"], options)
-    fit_block(spec, model, labels, options)
+    with compiling_alone():
+        fit_block(spec, model, labels, options)
 
 
 def _ready(timeout: float) -> int:
