@@ -30,10 +30,10 @@ What this module does (:class:`SafeFunctionCache`, used by :func:`njit`)
 2. **A check that the loaded specialisation is the one asked for**: each data file
    stores its own index key (signature, target, hashes of the bytecode, of the
    closure's cell values and of the code object's constants) beside the machine
-   code; a load whose stored key differs from the requested one, or whose rebuilt
-   signature differs, is a miss (numba compiles and overwrites the entry).  This
-   holds even against writers that do not take the lock (another toolkit version,
-   a file copied in by hand).
+   code (and the stamp of the source file the writer ran); a load whose stored key
+   differs from the requested one, or whose rebuilt signature differs, is a miss
+   (numba compiles and overwrites the entry).  This holds even against writers that
+   do not take the lock (another toolkit version, a file copied in by hand).
 3. **Files of their own**: the names carry a ``.brdf1`` tag, so stock numba (an
    older toolkit on the same tree) never reads these files nor we its.
 
@@ -121,13 +121,19 @@ class SafeFunctionCache(FunctionCache):
 
     _impl_class = _TaggedImpl
 
+    def __init__(self, py_func):
+        super().__init__(py_func)
+        self._stamp = self._impl.locator.get_source_stamp()  # the source this process runs
+
     def _index_key(self, sig, codegen):
         """numba's key (signature, target, bytecode and closure-cell hashes) plus a
         hash of the code object's constants and names (an edited literal changes no
-        bytecode)."""
+        bytecode) and the stamp (mtime, size) of the source file this process imported:
+        a process still running an older source (whose inlined callees may differ
+        while the function's own bytecode does not) never hands its code to a newer one."""
         h = hashlib.sha256()
         _const_digest(self._py_func.__code__, h)
-        return (*super()._index_key(sig, codegen), h.hexdigest())
+        return (*super()._index_key(sig, codegen), h.hexdigest(), self._stamp)
 
     def load_overload(self, sig, target_context):
         target_context.refresh()
