@@ -19,6 +19,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--only", default=None, metavar="NAME,...",
                         help="run only these measurements: models, store, xyz, fit, mcmc, "
                              "render, tables")
+    parser.add_argument("--page", default=None, metavar="FILE",
+                        help="also write the documentation page of the run (the project's "
+                             "is docs/bench.md: brdf bench --page docs/bench.md)")
     add_json_flag(parser)
     add_quiet_flag(parser)
 
@@ -30,6 +33,10 @@ def run(args: argparse.Namespace) -> int:
     names = resolve_names(args.only)  # a bad name is a user error before anything runs
     report = run_suite(names, quick=args.quick, progress=not args.quiet)
     files = write_report(report, args.out)
+    if args.page:
+        from ..bench.report import write_page
+
+        files["page"] = str(write_page(report, args.page))
     if args.json:
         print(json.dumps(to_jsonable(dict(report, files=files))))
     else:
