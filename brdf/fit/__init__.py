@@ -3,8 +3,11 @@
 Public entry points
 -------------------
 - :func:`fit` (``brdf.fit.fit(model_or_name, data, loss=..., **options)``):
-  bounded least squares (:func:`scipy.optimize.least_squares`, ``trf``) with a
-  change of variables, robust initialisation and standard errors; returns a
+  bounded least squares with a change of variables, robust initialisation and
+  standard errors: by default (``solver="auto"``) the compiled Levenberg-Marquardt
+  solver of :mod:`brdf.fit.compiled` for Lambert, GGX, Beckmann and Lambert + one of
+  them, :func:`scipy.optimize.least_squares` (``trf``) for the other models, options
+  and where the compiled run ends on a bound or its budget; returns a
   :class:`FitResult` (``report()``, ``to_dict()``, ``save()``).
 - :func:`compare` (module :mod:`brdf.fit.comparison`): fit several models to one
   dataset; error vs fit time vs evaluation time, the Pareto front as text, JSON

@@ -4,9 +4,11 @@
 - :mod:`.options`: its option groups (likelihood, sampler, convergence, predictive);
 - :mod:`.likelihood`: the log-posterior (:class:`LogPosterior`) and its coordinates;
 - :mod:`.marginal`: linear amplitudes integrated out (compiled Gaussian marginal);
-- :mod:`.batch`: the compiled Student-t batch likelihood for the common lobes;
+- :mod:`.kernel`: the compiled pass over samples x walker blocks (geometry once a dataset);
+- :mod:`.batch`: the compiled log-likelihood of a batch of walkers for the common lobes;
 - :mod:`.fresnel_rg`: conductor Fresnel as reflectance and edge tint (Gulbrandsen 2014);
-- :mod:`.forward`: the instrument's apertures in the forward model;
+- :mod:`brdf.fit.forward` (shared with least squares): the instrument's apertures in the
+  forward model;
 - :mod:`.priors`: priors declared with the parameters;
 - :mod:`.posterior`: the result (:class:`Posterior`);
 - :mod:`.chains`: chains on disk (emcee's HDF5 layout, buffered);
