@@ -1,10 +1,15 @@
 """``brdf.fit.fit``: bounded, robustly initialised least squares for any model.
 
-The optimiser is :func:`scipy.optimize.least_squares` (``method="trf"``) on the
-free variables of :mod:`brdf.fit.transforms` (bounds by a change of variables,
-never by clipping), with the Jacobian of :mod:`brdf.fit.objective` (analytic for
-the built-in lobes, grouped finite differences for other models) and the starting
-points of :mod:`brdf.fit.initial`.
+The optimiser (``solver="auto"``, the default) is the compiled Levenberg-Marquardt
+solver of :mod:`brdf.fit.compiled` for the models it covers (Lambert, isotropic GGX
+and Beckmann, Lambert + one of them, with the ``wls``, ``l2``, ``cosine`` and
+``relative`` losses, the default initialisation, an analytic Jacobian and no
+instrument), else :func:`scipy.optimize.least_squares` (``method="trf"``), which also
+runs where the compiled fit ends on a bound or its iteration budget (the lower cost
+is kept).  Both work on the free variables of :mod:`brdf.fit.transforms` (bounds by
+a change of variables, never by clipping); scipy uses the Jacobian of
+:mod:`brdf.fit.objective` (analytic for the built-in lobes, grouped finite
+differences for other models); the starting points come from :mod:`brdf.fit.initial`.
 """
 
 from __future__ import annotations
