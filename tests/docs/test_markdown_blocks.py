@@ -231,3 +231,18 @@ def test_rules_parse(tmp_path):
     ]
     assert console_commands(blocks[2].code) == "echo b \\\n  c\n"
     assert blocks[3].code == "out\n"
+
+
+def test_readme_tree_lists_every_package_and_test_folder():
+    """The README's data-flow tree names every package of brdf/ and every tests/ folder."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    tree = readme[readme.index("## The data flow") :].split("```", 2)[1]
+    names = {line.split()[0] for line in tree.splitlines()[1:] if line.strip()}
+    expected = {
+        p.parent.relative_to(p.parents[1]).as_posix() + "/"
+        for p in (ROOT / "brdf").rglob("__init__.py")
+        if p.parent != ROOT / "brdf"
+    }
+    expected |= {p.parent.name + "/" for p in (ROOT / "tests").glob("*/__init__.py")}
+    missing = sorted(n for n in expected if n.split("/")[-2] + "/" not in names)
+    assert not missing, f"README's tree omits {missing}"
