@@ -187,8 +187,11 @@ def _load_and_check(tmp_path: Path, env: dict, work) -> tuple[list[str], list[di
     return bad, stats
 
 
-@pytest.mark.slow  # four processes compile the kernels cold, two load them: 442 s at
-# load 13-15 on 2 cores (2026-12-21)
+# Requested only (-m extreme): four processes compile the kernels cold and two load them
+# (442 s at load 13-15 on 2 cores), and a natural race rarely hits the window (it passed
+# on the old cache too), so the deterministic mixed-up-cache test below is the one that
+# guards the bug in every run; this one checks the whole concurrent path end to end.
+@pytest.mark.extreme
 def test_racing_compilers_leave_a_cache_that_gives_every_kind_right(tmp_path):
     cache = tmp_path / "numba"
     env = _env(cache)
