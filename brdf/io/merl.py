@@ -108,8 +108,7 @@ class MERLMaterial:
     @property
     def traits(self):
         """Material flags: RGB (linear sRGB), isotropic, diffuse and glossy."""
-        from ..materials.rgb import CHANNELS, DEFAULT_SPACE
-        from ..materials.traits import Traits
+        from ..traits import CHANNELS, DEFAULT_SPACE, Traits
 
         return Traits(colour="rgb", channels=CHANNELS, colour_space=DEFAULT_SPACE,
                       isotropic=True, lobes=("diffuse", "glossy"))

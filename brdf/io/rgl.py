@@ -200,8 +200,7 @@ class RGLMaterial:
     @property
     def traits(self):
         """Material flags: RGB (linear sRGB channels R, G, B) or spectral, isotropy."""
-        from ..materials.rgb import CHANNELS, DEFAULT_SPACE
-        from ..materials.traits import Traits
+        from ..traits import CHANNELS, DEFAULT_SPACE, Traits
 
         colour = (dict(colour="rgb", channels=CHANNELS, colour_space=DEFAULT_SPACE)
                   if self.wavelengths is None else

@@ -16,10 +16,10 @@ tables, RGL and MERL files, fit results, per-texel maps) satisfies one contract:
 :func:`as_material` wraps material-like objects (a store table, a fit result).
 """
 
+from ..traits import COLOURS, LOBE_KINDS, Traits, traits_of
 from .bands import at_wavelengths, band_matrix
 from .load import as_material, load
 from .spec import model_dict, model_of, parse_model
-from .traits import COLOURS, LOBE_KINDS, Traits, traits_of
 
 __all__ = ["load", "as_material", "parse_model", "model_dict", "model_of", "Traits", "traits_of",
            "LOBE_KINDS", "COLOURS", "at_wavelengths", "band_matrix"]

@@ -17,8 +17,8 @@ import numpy as np
 
 from .._checks import as_directions
 from ..errors import BRDFValueError
+from ..traits import Traits
 from .bands import at_wavelengths
-from .traits import Traits
 
 __all__ = ["TableMaterial", "FittedMaterial", "pairs"]
 

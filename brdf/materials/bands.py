@@ -13,7 +13,7 @@ import numpy as np
 
 from .._checks import as_float_array
 from ..errors import BRDFValueError
-from .traits import Traits
+from ..traits import Traits
 
 __all__ = ["at_wavelengths", "band_matrix", "as_wavelengths"]
 

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BRDFFileNotFoundError, BRDFTypeError, BRDFValueError
-from .traits import Traits
+from ..traits import Traits
 
 __all__ = ["load", "as_material", "FILE_SUFFIXES"]
 

@@ -7,7 +7,7 @@ import numpy as np
 from ..errors import BRDFValueError
 from .adapters import pairs
 from .bands import at_wavelengths
-from .traits import Traits
+from ..traits import Traits
 
 __all__ = ["MapsMaterial"]
 

@@ -36,18 +36,12 @@ import numpy as np
 
 from .._checks import as_float_array, did_you_mean
 from ..errors import BRDFValueError
+from ..traits import CHANNEL_WAVELENGTHS, CHANNELS, DEFAULT_SPACE
 
 __all__ = ["CHANNELS", "DEFAULT_SPACE", "UPSAMPLING", "CHANNEL_WAVELENGTHS", "basis",
            "rgb_to_spectral", "check_space"]
 
-CHANNELS = ("R", "G", "B")
-#: the RGB space RGB files are taken in unless they say otherwise (linear values)
-DEFAULT_SPACE = "sRGB"
 UPSAMPLING = "Mallett 2019"
-#: centroids (nm) of the Mallett 2019 basis spectra: the nominal wavelength of each channel
-#: where an RGB fit evaluates a model per channel (only the count matters to per-channel
-#: parameters; the values keep a spectral parameter's meaning roughly right)
-CHANNEL_WAVELENGTHS = (640.6, 575.6, 522.1)
 
 
 def check_space(colour_space: str) -> str:

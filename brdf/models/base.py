@@ -128,7 +128,7 @@ class Model:
     def traits(self):
         """The material flags (:class:`brdf.materials.Traits`): spectral or grey, lobes,
         isotropy.  An analytic model is defined at every wavelength and position."""
-        from ..materials.traits import Traits
+        from ..traits import Traits
 
         spectral = any(not isinstance(v, float) for v in self._values.values())
         return Traits(colour="spectral" if spectral else "grey",

@@ -166,7 +166,7 @@ class Table:
     @property
     def traits(self):
         """The material flags (:class:`brdf.materials.Traits`) of this table."""
-        from ..materials.traits import Traits
+        from ..traits import Traits
 
         names = self.names
         if "channel" in names:

@@ -5,20 +5,34 @@ tables, RGL and MERL files, fit results, per-texel maps) answers ``material.trai
 :class:`Traits`.  The renderer, fitter, sampler, exporter and goniometer ask these flags;
 none of them tests a material's type or the signature of its ``eval``.  Mitsuba 3's BSDF
 flags (diffuse / glossy / delta lobes, spatially varying) play the same role there.
+
+This is the material contract, in the bottom layer (``docs/architecture.md``): models,
+store tables, readers and fits declare their traits without importing
+:mod:`brdf.materials`, which re-exports these names.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from ..errors import BRDFTypeError, BRDFValueError
+from .errors import BRDFTypeError, BRDFValueError
 
-__all__ = ["Traits", "LOBE_KINDS", "COLOURS", "traits_of"]
+__all__ = ["Traits", "LOBE_KINDS", "COLOURS", "traits_of", "CHANNELS", "DEFAULT_SPACE",
+           "CHANNEL_WAVELENGTHS"]
 
 #: lobe kinds a material may declare (``specular`` = a delta or near-delta lobe)
 LOBE_KINDS = ("diffuse", "glossy", "specular")
 #: what a material's values are: one value (``grey``), per wavelength, or per RGB channel
 COLOURS = ("grey", "spectral", "rgb")
+#: channel names of an RGB material, in the order of its last axis
+CHANNELS = ("R", "G", "B")
+#: the RGB space RGB files are taken in unless they say otherwise (linear values)
+DEFAULT_SPACE = "sRGB"
+#: centroids (nm) of the Mallett 2019 basis spectra (:mod:`brdf.materials.rgb`): the nominal
+#: wavelength of each channel where an RGB fit evaluates a model per channel (only the count
+#: matters to per-channel parameters; the values keep a spectral parameter's meaning roughly
+#: right)
+CHANNEL_WAVELENGTHS = (640.6, 575.6, 522.1)
 
 
 @dataclass(frozen=True)
