@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brdf._atomic import atomic_path
+from brdf.atomic import atomic_path
 from brdf.errors import BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError
 
 __all__ = ["read_spectrum_table", "write_spectrum_table"]
