@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import BRDFValueError
+from ..traits import Traits
 from .adapters import pairs
 from .bands import at_wavelengths
-from ..traits import Traits
 
 __all__ = ["MapsMaterial"]
 
@@ -26,9 +26,9 @@ class MapsMaterial:
         st = np.asarray(maps.arrays["status"])
         self._fitted = st >= -1
         self.unfitted = int((~self._fitted).sum())
-        from ..fit.least_squares import resolve_model
+        from .spec import model_of
 
-        lobes = resolve_model(maps.model).traits
+        lobes = model_of(dict(maps.model)).traits
         self._native = None if wl is None else np.asarray(wl, dtype=float).reshape(-1)
         colour = ({"colour": "spectral", "wavelengths": tuple(float(v) for v in self._native)}
                   if self._native is not None else {"colour": "grey"})
