@@ -2,7 +2,7 @@
 
 Store tables (axes, sizes, symmetry, provenance), measurement datasets (samples,
 bands, ground truth), RGL ``.bsdf``, MERL ``.binary`` and goniometer text scans;
-the format is recognised by :func:`brdf.io.detect_format`.
+the format is recognised by :func:`brdf.formats.detect`.
 """
 
 from __future__ import annotations
@@ -100,11 +100,11 @@ def _maps(m) -> tuple[str, dict]:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .. import io
+    from .. import formats
     from ..errors import BRDFFormatError
 
     try:
-        kind = io.detect_format(args.file)
+        kind = formats.detect(args.file)
     except BRDFFormatError:
         if Path(args.file).suffix.lower() not in (".h5", ".hdf5"):
             raise
@@ -113,8 +113,11 @@ def run(args: argparse.Namespace) -> int:
         text, info = _store(args.file)
     elif kind == "fit":
         text, info = _fits(args.file)
+    elif kind == "chains":
+        raise BRDFFormatError(f"{args.file}: a chain file of `brdf sample`; brdf info does not "
+                              "describe chain files (Posterior.load reads one)")
     else:
-        obj = io.load(args.file, format=kind)
+        obj = formats.open_file(args.file, kind)
         text, info = {"rgl": _rgl, "merl": _merl, "maps": _maps}.get(kind, _dataset)(obj)
     info = {"path": args.file, "format": kind, "file_bytes": os.path.getsize(args.file), **info}
     emit(args, f"{args.file}: {text} ({info['file_bytes'] / 2**20:.1f} MiB on disk)", info)

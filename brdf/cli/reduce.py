@@ -34,10 +34,10 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.tol is None) == (args.kind is None):
         raise BRDFValueError("give either --tol T or one or more --kind K")
-    from ..io import detect_format
+    from .. import formats
 
-    kind = detect_format(args.file)
-    if kind in ("rgl", "merl"):
+    kind = formats.detect(args.file)
+    if formats.FORMATS[kind].opens_to == "material":
         raise BRDFValueError(
             f"FILE {args.file} is a measured {kind.upper()} file; reduce works on store "
             f"tables: `brdf convert {args.file} table.h5` makes one")

@@ -12,7 +12,7 @@
 - a material (anything with :class:`brdf.materials.Traits`: an RGL or MERL file, a
   model): sampled at ``n_samples`` random direction pairs
   (:func:`brdf.io.resample.random_samples`);
-- a path (``str`` / ``os.PathLike``), recognised by :func:`brdf.io.detect_format`:
+- a path (``str`` / ``os.PathLike``), recognised by :func:`brdf.formats.detect`:
   a measurement dataset, a store table, a goniometer scan, an RGL or MERL file.
 
 RGB data (an RGB material, a table with a channel axis, a dict with ``channels``) are
@@ -138,18 +138,19 @@ def _get(source: Any, key: str, default: Any = None) -> Any:
 
 
 def _open_path(path: Path, n_samples: int) -> Any:
-    """The data a file holds, the file recognised by its content (one detector)."""
-    from .. import io
+    """The data a file holds, the file recognised by its content (the format registry)."""
+    from .. import formats
 
     if not path.exists():
         raise BRDFFileNotFoundError(f"data file {str(path)!r} does not exist")
-    kind = io.detect_format(path)
-    if kind in ("fit", "maps"):
+    kind = formats.detect(path)
+    opens_to = formats.FORMATS[kind].opens_to
+    if opens_to in ("fit", "maps", "chains"):
         raise BRDFValueError(
-            f"data {path.name} is a {'fit-result' if kind == 'fit' else 'texel-maps'} file, "
-            "not data: fit a measurement dataset, a store table or a measured material file")
-    obj = io.load(path, format=kind)
-    return _material_samples(obj, n_samples) if kind in ("rgl", "merl") else obj
+            f"data {path.name} is a {formats.FORMATS[kind].description}, not "
+            "data: fit a measurement dataset, a store table or a measured material file")
+    obj = formats.open_file(path, kind)
+    return _material_samples(obj, n_samples) if opens_to == "material" else obj
 
 
 def _material_samples(material: Any, n_samples: int) -> dict:

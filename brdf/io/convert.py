@@ -101,16 +101,16 @@ def _to_mitsuba(src, dst: Path, suffix: str, strict: bool, measure_error: bool,
 
 def _to_data(src: Path, dst: Path, suffix, grid, n_theta, n_phi, theta_max_deg, unmeasured,
              progress) -> dict:
-    from . import detect_format, load
+    from .. import formats
     from .merl import MERLMaterial, merl_from_material, write_merl
 
-    kind = detect_format(src)
-    if kind in ("store", "fit", "maps", "measure"):
+    kind = formats.detect(src)
+    if formats.FORMATS[kind].hdf5:
         raise BRDFValueError(
             f"IN {src.name} is already a toolkit HDF5 file ({kind}); convert reads RGL, "
             "MERL and scan files (use `brdf reduce` to rewrite a store table, "
             "OUT .xml to export a fit to Mitsuba)")
-    obj = load(src, format=kind)
+    obj = formats.open_file(src, kind)
     out: dict = {"kind": type(obj).__name__}
     if suffix == ".binary":
         if not isinstance(obj, MERLMaterial):

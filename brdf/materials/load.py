@@ -5,7 +5,7 @@ The one grammar of every command (``generate``, ``fit``, ``sample``, ``render``,
 
 - a model spec: text ``lambert:albedo=0.5+ggx:alpha=0.1``, JSON text, a ``.json`` file or
   a dict (:mod:`brdf.materials.spec`);
-- a file, recognised by its content (:func:`brdf.io.detect_format`): a store table
+- a file, recognised by its content (:func:`brdf.formats.detect`): a store table
   (spectral, grey or RGB with a channel axis), a fit-result file (``fit.h5``; a file
   holding several fits names one as ``fit.h5#lambert+ggx``), per-texel maps, an RGL
   ``.bsdf`` (RGB or spectral), a MERL ``.binary``;
@@ -22,6 +22,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from .. import formats
 from ..errors import BRDFFileNotFoundError, BRDFTypeError, BRDFValueError
 from ..traits import Traits
 
@@ -97,35 +98,24 @@ def load(spec: Any, *, what: str = "material", colour_space: str | None = None):
 
 
 def _load_file(path: Path, group: str | None, what: str):
-    from .. import io
-
-    kind = io.detect_format(path)
-    if group is not None and kind != "fit":
+    kind = formats.detect(path)
+    opens_to = formats.FORMATS[kind].opens_to
+    if group is not None and opens_to != "fit":
         raise BRDFValueError(
             f"{what}: '#{group}' names a fit in a fit-result file; {path.name} is a {kind} file")
-    if kind == "rgl":
-        from ..io.rgl import read_rgl
-
-        return read_rgl(path)
-    if kind == "merl":
-        from ..io.merl import read_merl
-
-        return read_merl(path)
-    if kind == "store":
-        from ..store import open as open_table
+    if opens_to == "material":
+        return formats.open_file(path, kind)
+    if opens_to == "table":
         from .adapters import TableMaterial
 
-        return TableMaterial(open_table(path), name=path.name)
-    if kind == "fit":
-        from ..fit.result import load_result
-
-        return load_result(path, group).material
-    if kind == "maps":
-        from ..fit.texels.maps import load_maps
+        return TableMaterial(formats.open_file(path, kind), name=path.name)
+    if opens_to == "fit":
+        return formats.open_file(path, kind, group).material
+    if opens_to == "maps":
         from .maps import MapsMaterial
 
-        return MapsMaterial(load_maps(path))
-    if kind == "chains":
+        return MapsMaterial(formats.open_file(path, kind))
+    if opens_to == "chains":
         raise BRDFValueError(
             f"{what}: {path.name} is a chain file (posterior samples of `brdf sample`), not a "
             "material: use the fit it started from (fit.h5), or `brdf info` to read it")

@@ -357,15 +357,13 @@ def model_of(spec: Any, what: str = "model"):
     if isinstance(spec, (str, os.PathLike)):
         path, _, group = str(spec).partition("#")
         if os.path.isfile(path) and not path.lower().endswith(".json"):
-            from ..io import detect_format
+            from .. import formats
 
-            kind = detect_format(path)
-            if kind != "fit":
+            kind = formats.detect(path)
+            if formats.FORMATS[kind].opens_to != "fit":
                 raise BRDFValueError(
                     f"{what}: {Path(path).name} is a {kind} file; a model is a spec "
                     "(lambert+ggx:alpha=0.1), JSON, or a fit-result file")
-            from ..fit.result import load_result
-
-            return load_result(path, group or None).model
+            return formats.open_file(path, kind, group or None).model
     return parse_model(spec, what)
 
