@@ -3,7 +3,7 @@
 1. The hand-off check: a sphere of the material alone under one directional light, rendered
    by Mitsuba with direct light only (max_depth 2, two seeds) and by this toolkit's
    renderer (brdf.render); the per-pixel relative difference of XYZ over the sphere
-   against Mitsuba's own Monte Carlo noise (brdf.io.mitsuba_scene.compare_direct).
+   against Mitsuba's own Monte Carlo noise (brdf.render.mitsuba_scene.compare_direct).
 2. The Cornell box (Mitsuba's geometry, the measured wall reflectances and light spectrum
    of ../shared/data/spectra, the material on a sphere): direct light only and full path
    tracing, EXR (linear Rec.709) + PNG each, a side-by-side PNG, and the colour bleeding
@@ -32,7 +32,7 @@ SPECTRA = ROOT.parent / "shared" / "data" / "spectra"
 
 
 def parse_args(argv=None):
-    from brdf.io.mitsuba_scene import DEFAULT_VALIDATION_MATERIAL
+    from brdf.render.mitsuba_scene import DEFAULT_VALIDATION_MATERIAL
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--material", default=DEFAULT_VALIDATION_MATERIAL, metavar="SPEC",
@@ -87,9 +87,9 @@ def main(argv=None) -> int:
 def run(args) -> int:
     import numpy as np
 
-    from brdf.io.mitsuba_cornell import cornell_box_scene, cornell_spectra, side_colours
-    from brdf.io.mitsuba_scene import compare_direct, material_bsdf, render_xyz
     from brdf.render import DirectionalLight, write_exr, write_png
+    from brdf.render.mitsuba_cornell import cornell_box_scene, cornell_spectra, side_colours
+    from brdf.render.mitsuba_scene import compare_direct, material_bsdf, render_xyz
 
     t_start = time.perf_counter()
     bsdf, needs_rgb, notes = material_bsdf(args.material, args.variant or "scalar_spectral")

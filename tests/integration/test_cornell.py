@@ -48,8 +48,8 @@ def _spectral_material(spectra_dir):
 @pytest.mark.slow
 def test_direct_light_agrees_with_brdf_render_within_mitsuba_noise(shared_data):
     pytest.importorskip("mitsuba")
-    from brdf.io.mitsuba_cornell import cornell_spectra
-    from brdf.io.mitsuba_scene import compare_direct
+    from brdf.render.mitsuba_cornell import cornell_spectra
+    from brdf.render.mitsuba_scene import compare_direct
 
     spectra_dir = shared_data / "spectra"
     light = DirectionalLight(cornell_spectra(spectra_dir)["light"], 1.0, (0.5, 0.4, 1.0))
@@ -70,7 +70,7 @@ def _per_band_fit():
 
 
 def test_a_per_band_fit_is_handed_over_with_its_end_bands_held():
-    from brdf.io.mitsuba_scene import material_bsdf
+    from brdf.render.mitsuba_scene import material_bsdf
 
     bsdf, needs_rgb, notes = material_bsdf(_per_band_fit())
     assert bsdf["type"] == "blendbsdf" and not needs_rgb
@@ -86,8 +86,8 @@ def test_a_per_band_fit_is_handed_over_with_its_end_bands_held():
 @pytest.mark.slow
 def test_a_per_band_fit_agrees_with_brdf_render(shared_data):
     pytest.importorskip("mitsuba")
-    from brdf.io.mitsuba_cornell import cornell_spectra
-    from brdf.io.mitsuba_scene import compare_direct
+    from brdf.render.mitsuba_cornell import cornell_spectra
+    from brdf.render.mitsuba_scene import compare_direct
 
     light = DirectionalLight(cornell_spectra(shared_data / "spectra")["light"], 1.0,
                              (0.5, 0.4, 1.0))
@@ -105,8 +105,8 @@ def _rgb_fit():
 
 
 def test_an_rgb_fit_hands_its_eta_over_as_a_spectrum():
-    from brdf.io.mitsuba_scene import material_bsdf
     from brdf.materials.rgb import CHANNEL_WAVELENGTHS
+    from brdf.render.mitsuba_scene import material_bsdf
 
     bsdf, needs_rgb, notes = material_bsdf(_rgb_fit())
     eta = bsdf["bsdf_1"]["eta"]
@@ -121,7 +121,7 @@ def test_an_rgb_fit_hands_its_eta_over_as_a_spectrum():
 @pytest.mark.slow
 def test_an_rgb_fit_agrees_with_brdf_render_under_d65():
     pytest.importorskip("mitsuba")
-    from brdf.io.mitsuba_scene import compare_direct
+    from brdf.render.mitsuba_scene import compare_direct
 
     light = DirectionalLight("D65", 1.0, (0.5, 0.4, 1.0))
     r = compare_direct(_rgb_fit(), light, width=32, height=32, spp=32)
@@ -132,7 +132,7 @@ def test_an_rgb_fit_agrees_with_brdf_render_under_d65():
 @pytest.mark.slow
 def test_measured_file_hand_off_and_its_non_reciprocity(shared_data):
     pytest.importorskip("mitsuba")
-    from brdf.io.mitsuba_scene import compare_direct
+    from brdf.render.mitsuba_scene import compare_direct
 
     path = shared_data / "rgl" / "satin_rosaline_rgb.bsdf"
     light = DirectionalLight("D65", 1.0, (0.5, 0.4, 1.0))
@@ -173,7 +173,7 @@ def test_cornell_box_script_shows_colour_bleeding(shared_data, tmp_path, capsys)
 
 def test_without_mitsuba_the_script_says_how_to_get_it(shared_data, tmp_path, capsys,
                                                         monkeypatch):
-    from brdf.io.mitsuba_scene import MitsubaMissingError, require_mitsuba
+    from brdf.render.mitsuba_scene import MitsubaMissingError, require_mitsuba
 
     monkeypatch.setitem(sys.modules, "mitsuba", None)  # import mitsuba -> ImportError
     with pytest.raises(MitsubaMissingError, match="pip install mitsuba"):
@@ -188,7 +188,7 @@ def test_without_mitsuba_the_script_says_how_to_get_it(shared_data, tmp_path, ca
 
 def test_a_material_mitsuba_does_not_have_is_refused_in_one_line():
     from brdf.errors import BRDFValueError
-    from brdf.io.mitsuba_scene import material_bsdf
+    from brdf.render.mitsuba_scene import material_bsdf
 
     with pytest.raises(BRDFValueError, match="no Mitsuba 3"):
         material_bsdf("phong:kd=0.5,ks=0.3")

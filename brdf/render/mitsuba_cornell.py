@@ -86,8 +86,8 @@ def sphere_pixels(width: int, height: int, sphere=DEFAULT_SPHERE):
     The sphere's pixels in the Cornell box camera, found by :mod:`brdf.render`'s own
     camera and intersection code (pixel centres).
     """
-    from ..render import PerspectiveCamera, Scene, Sphere
-    from ..render.intersect import intersect
+    from . import PerspectiveCamera, Scene, Sphere
+    from .intersect import intersect
 
     pos, at, up, fov = CORNELL_CAMERA
     cam = PerspectiveCamera(position=pos, look_at=at, up=up, fov=fov)

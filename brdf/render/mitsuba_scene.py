@@ -13,7 +13,7 @@ hands a material over and checks the hand-off:
   :func:`brdf.render.render`; the per-pixel relative difference of XYZ over the sphere's
   interior pixels, its mean and standard error, and Mitsuba's own Monte Carlo noise
   (two renders with different seeds);
-- the Cornell box itself is :mod:`brdf.io.mitsuba_cornell`.
+- the Cornell box itself is :mod:`brdf.render.mitsuba_cornell`.
 
 Units.  Lights follow the toolkit's relative photometry (``docs/render.md``): a
 directional light of intensity 1 gives Y = 1 on a white diffuser facing it.  Mitsuba's
@@ -127,8 +127,8 @@ def material_bsdf(spec: Any, variant: str = "scalar_spectral") -> tuple[dict, bo
     import warnings
 
     from ..errors import BRDFTypeError, BRDFWarning
+    from ..io.mitsuba_export import to_mitsuba_dict
     from ..materials import load
-    from .mitsuba_export import to_mitsuba_dict
 
     material = load(spec, what="material")
     try:
@@ -159,7 +159,7 @@ def validation_scene(bsdf: dict, light, *, variant: str = "scalar_spectral", wid
     The camera is :func:`brdf.render.default_scene`'s: orthographic from (0, 0, 5) towards
     the origin, up +y, a view 2 units high (the sphere touches the top and bottom).
     """
-    from ..render import DirectionalLight
+    from . import DirectionalLight
 
     if not isinstance(light, DirectionalLight):
         raise BRDFValueError(
@@ -206,8 +206,8 @@ def _interior(mask: np.ndarray) -> np.ndarray:
 def _ours_xyz(material, light, width: int, height: int, supersample: int):
     """brdf.render's XYZ, rendered at ``supersample`` x the size and box-filtered down
     (Mitsuba's box filter averages each pixel's footprint), and the sphere's pixels."""
-    from ..render import default_scene, render
-    from ..render.intersect import intersect
+    from . import default_scene, render
+    from .intersect import intersect
 
     k = int(supersample)
     scene = default_scene(material, [light], width=width * k, height=height * k)
