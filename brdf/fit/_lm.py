@@ -13,7 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..models.kernels import _fresnel_grad, _geometry_grad, constants
+from ..models.kernels import constants
+from ..models.primitives import fresnel_term_grad, geometry_term_grad
 
 _OPTS = dict(error_model="numpy", fastmath=False, cache=True)
 KD, ALPHA, PA, PB = 0, 1, 2, 3  # the roles of the parameters
@@ -142,8 +143,8 @@ def _accumulate(u, wi, wo, y, w, meta, ri, rf, fixed, want, A, g, th, dth, cols,
         cc = 1.0
         dg = 0.0
         if above and has_s:
-            gg, cc, dgx, dgy = _geometry_grad(wi[n, 0], wi[n, 1], wi[n, 2], wo[n, 0], wo[n, 1],
-                                              wo[n, 2], alpha, alpha, dist, corr, K)
+            gg, cc, dgx, dgy = geometry_term_grad(wi[n, 0], wi[n, 1], wi[n, 2], wo[n, 0],
+                                                  wo[n, 1], wo[n, 2], alpha, alpha, dist, corr, K)
             dg = dgx + dgy
         for j in range(lw):
             wv = w[n, j]
@@ -157,7 +158,7 @@ def _accumulate(u, wi, wo, y, w, meta, ri, rf, fixed, want, A, g, th, dth, cols,
                 if has_d:
                     f += th[KD, j] * K[5]
                 if has_s:
-                    F, d1, d2 = _fresnel_grad(kind, cc, fr[0, j], fr[1, j], K)
+                    F, d1, d2 = fresnel_term_grad(kind, cc, fr[0, j], fr[1, j], K)
                     f += gg * F
             res = wv * (f - y[n, j])
             cost += res * res

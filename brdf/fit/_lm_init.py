@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..models.kernels import _fresnel_grad, _geometry
+from ..models.primitives import fresnel_term_grad, geometry_term
 from ._lm import _K, _OPTS, ALPHA, KD, PA, PB, _fresnel_chain
 
 #: golden-section steps of the polish: the bracket (two grid steps) shrinks 0.618^20 =
@@ -85,7 +85,7 @@ def _amplitudes(wi, wo, y, w, meta, ri, rf, th, gg, cc, sums):
                     off += gg[n] * m5
                     b2 = gg[n] * (1.0 - m5)
                 else:
-                    off += gg[n] * _fresnel_grad(kind, cc[n], th[4, j], th[5, j], K)[0]
+                    off += gg[n] * fresnel_term_grad(kind, cc[n], th[4, j], th[5, j], K)[0]
             t = y[n, j] - off
             w2 = wv * wv
             jj = j if per_band else 0
@@ -154,8 +154,9 @@ def _point_cost(wi, wo, y, w, meta, ri, rf, th0, vals, th, gg, cc, sums):
     a2 = a * a
     for n in range(wi.shape[0]):
         if has_s and wi[n, 2] > 0.0 and wo[n, 2] > 0.0:
-            gg[n], cc[n] = _geometry(wi[n, 0], wi[n, 1], wi[n, 2], wo[n, 0], wo[n, 1], wo[n, 2],
-                                     a2, a2, 1.0 / a2, 1.0 / a2, K[5] / a2, dist, corr, K)
+            gg[n], cc[n] = geometry_term(wi[n, 0], wi[n, 1], wi[n, 2], wo[n, 0], wo[n, 1],
+                                         wo[n, 2], a2, a2, 1.0 / a2, 1.0 / a2, K[5] / a2, dist,
+                                         corr, K)
         else:
             gg[n], cc[n] = 0.0, 1.0
     _amplitudes(wi, wo, y, w, meta, ri, rf, th, gg, cc, sums)
@@ -172,7 +173,7 @@ def _point_cost(wi, wo, y, w, meta, ri, rf, th0, vals, th, gg, cc, sums):
                 if meta[0]:
                     f += th[KD, j] * K[5]
                 if has_s:
-                    f += gg[n] * _fresnel_grad(kind, cc[n], th[4, j], th[5, j], K)[0]
+                    f += gg[n] * fresnel_term_grad(kind, cc[n], th[4, j], th[5, j], K)[0]
             r = w[n, j] * (f - y[n, j])
             cost += r * r
     return 0.5 * cost

@@ -14,8 +14,8 @@ GIL, with what :func:`brdf.fit.fit` does:
   ``n_starts`` best distinct points polished by variable projection (golden section
   on each non-linear parameter, the amplitudes re-solved), raced for 15 iterations,
   the winner refined;
-- the analytic Jacobian (:func:`brdf.models.kernels._geometry_grad`,
-  :func:`brdf.models.kernels._fresnel_grad`), accumulated straight into the normal
+- the analytic Jacobian (:func:`brdf.models.primitives.geometry_term_grad`,
+  :func:`brdf.models.primitives.fresnel_term_grad`), accumulated straight into the normal
   equations: a residual row touches at most four columns (albedo[band], alpha,
   eta[band], k[band]), so a per-band fit costs one pass over the samples per
   iteration whatever the number of bands (the block-sparse structure);

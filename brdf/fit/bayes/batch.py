@@ -26,7 +26,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ...models.kernels import FRESNEL_KINDS, _fresnel, constants
+from ...models.kernels import FRESNEL_KINDS, constants
+from ...models.primitives import fresnel_term
 from . import kernel
 
 __all__ = ["compile_batch", "analyse", "BatchLikelihood"]
@@ -42,7 +43,7 @@ def _fixed_fresnel(wi, wo, kind, p1, p2, K, out):
         hy = wi[i, 1] + wo[i, 1]
         hz = wi[i, 2] + wo[i, 2]
         c = K[1] * math.sqrt(hx * hx + hy * hy + hz * hz)  # wi . h, as in _geometry
-        out[i] = _fresnel(kind, c, p1, p2, K)
+        out[i] = fresnel_term(kind, c, p1, p2, K)
 
 
 class BatchLikelihood:
@@ -123,7 +124,7 @@ class BatchLikelihood:
         return np.full(theta.shape[0], float(how[1]))
 
     def _fresnel_params(self, theta):
-        """(p1, p2) per walker in the kernels' convention (brdf.models.kernels._fresnel)."""
+        """(p1, p2) per walker in the kernels' convention (brdf.models.primitives.fresnel_term)."""
         kind = self.flags[4]
         if kind == 3:
             eta, k = self._column(theta, "eta", 1.0), self._column(theta, "k")

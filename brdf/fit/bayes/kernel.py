@@ -12,8 +12,8 @@ running sums.  No (walkers, samples) temporary is formed; one thread runs the
 whole batch in blocks of :data:`BLOCK` walkers (``prange`` over blocks when numba
 has more threads).
 
-Per walker the arithmetic is that of :func:`brdf.models.kernels._geometry` and
-:func:`~brdf.models.kernels._fresnel` in the same order (the same compiled
+Per walker the arithmetic is that of :func:`brdf.models.primitives.geometry_term` and
+:func:`~brdf.models.primitives.fresnel_term` in the same order (the same compiled
 Fresnel function is called), and each walker's sums run over the samples in the
 same order as the model path: the values are those of the model walker by walker
 to float rounding (bitwise, for the Gaussian likelihood without the instrument,
@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ...models.kernels import _beckmann_m, _fresnel, _unit_pair
+from ...models.primitives import beckmann_m, fresnel_term, unit_pair
 
 __all__ = ["geometry", "loglike", "BLOCK", "N_GEO"]
 
@@ -50,13 +50,14 @@ def geometry(wi, wo, K, out):
     """Parameter-free geometry of every direction pair into ``out`` (P, N_GEO).
 
     Columns: wi_x, wi_y, wi_z², wi_z, wo_x, wo_y, wo_z², wo_z (renormalised as in
-    :func:`brdf.models.kernels._geometry`), h_x², h_y², h_z², |h|², cos θd (h = wi + wo).
+    :func:`brdf.models.primitives.geometry_term`), h_x², h_y², h_z², |h|², cos θd
+    (h = wi + wo).
     """
     for p in range(wi.shape[0]):
         wix, wiy, wiz = wi[p, 0], wi[p, 1], wi[p, 2]
         wox, woy, woz = wo[p, 0], wo[p, 1], wo[p, 2]
-        # the renormalisation of brdf.models.kernels._geometry (the same function)
-        wix, wiy, wiz, wox, woy, woz = _unit_pair(wix, wiy, wiz, wox, woy, woz, K)
+        # the renormalisation of brdf.models.primitives.geometry_term (the same function)
+        wix, wiy, wiz, wox, woy, woz = unit_pair(wix, wiy, wiz, wox, woy, woz, K)
         hx = wix + wox
         hy = wiy + woy
         hz = wiz + woz
@@ -108,8 +109,8 @@ def _beckmann_g(gp, a2, ia2, norm, corr, K, g):
         tt = (hx2 * iax2 + hy2 * iax2) / hzm
         r = h2 / hzm
         d = norm[w] * math.exp(-tt) * r * r
-        mi = _beckmann_m(wiz, ax2 * wix * wix + ax2 * wiy * wiy, K)
-        mo = _beckmann_m(woz, ax2 * wox * wox + ax2 * woy * woy, K)
+        mi = beckmann_m(wiz, ax2 * wix * wix + ax2 * wiy * wiy, K)
+        mo = beckmann_m(woz, ax2 * wox * wox + ax2 * woy * woy, K)
         if corr:
             den = K[4] * ((woz * mi + wiz * mo) - wiz * woz)
         else:
@@ -119,9 +120,9 @@ def _beckmann_g(gp, a2, ia2, norm, corr, K, g):
 
 @njit(inline="always", **_OPTS)
 def _conductor(c, p1, p2, K, wt, g, s_b):
-    """s_b += wt g F_conductor(c) for every walker (:func:`_fresnel` kind 3)."""
+    """s_b += wt g F_conductor(c) for every walker (:func:`fresnel_term` kind 3)."""
     for w in range(g.shape[0]):
-        s_b[w] += wt * g[w] * _fresnel(3, c, p1[w], p2[w], K)
+        s_b[w] += wt * g[w] * fresnel_term(3, c, p1[w], p2[w], K)
 
 
 @njit(inline="always", **_OPTS)
@@ -154,7 +155,7 @@ def _spec_point(gp, wt, a2, ia2, norm, p1, p2, fixed, dist, corr, kind, lin_f0, 
     else:
         for f in range(s_b.shape[0]):
             for w in range(n):
-                s_b[f, w] += wt * g[w] * _fresnel(kind, c, p1[f, w], p2[f, w], K)
+                s_b[f, w] += wt * g[w] * fresnel_term(kind, c, p1[f, w], p2[f, w], K)
 
 
 @njit(inline="always", **_OPTS)
@@ -297,7 +298,7 @@ def loglike(geo, pw, seg, dbase, y, sig2, iv0, lv0, fref2, mask, theta, icfg, fc
             for f in range(fr_n):
                 ce = c_eta + f if eta_n > 1 else c_eta
                 ck = c_k + f if k_n > 1 else c_k
-                if kind == 3:  # the kernels' convention (brdf.models.kernels._fresnel)
+                if kind == 3:  # the kernels' convention (brdf.models.primitives.fresnel_term)
                     eta = _role(theta, w0 + w, ce, v_eta)
                     k = _role(theta, w0 + w, ck, v_k)
                     bp1[f, w] = eta * eta - k * k
