@@ -109,9 +109,11 @@ def test_compiled_coordinates_and_prior_equal_the_numpy_ones(noise):
     _prepare(s, *post._fast, theta, lp)
     np.testing.assert_array_equal(theta, ref_theta)
     np.testing.assert_array_equal(lp, ref_lp)
-    numpy_path = LogPosterior(lay, fd, pri, fresnel="rg", discrepancy=True)
-    numpy_path._fast = None
+    numpy_path = LogPosterior(lay, fd, pri, fresnel="rg", discrepancy=True, kernel="numpy")
+    assert numpy_path._fast is None
     np.testing.assert_array_equal(post(s), numpy_path(s))
+    with pytest.raises(BRDFValueError, match="kernel must be one of"):
+        LogPosterior(lay, fd, pri, kernel="gpu")
 
 
 def test_outside_the_prior_is_minus_infinity_without_evaluating():

@@ -48,10 +48,12 @@ from .batch import BatchLikelihood, analyse
 from .marginal import GaussianBatch
 from .priors import Prior
 
-__all__ = ["LogPosterior", "LIKELIHOODS", "FRESNEL_COORDINATES"]
+__all__ = ["LogPosterior", "LIKELIHOODS", "FRESNEL_COORDINATES", "KERNELS"]
 
 LIKELIHOODS = ("gaussian", "student_t")
 FRESNEL_COORDINATES = ("rg", "eta_k")
+#: how LogPosterior turns coordinates into natural values and the log prior
+KERNELS = ("compiled", "numpy")
 DISCREPANCY_RANGE = (1e-4, 1.0)
 NOISE_RANGE = (1e-6, 10.0)  # times max |y|
 
@@ -117,21 +119,28 @@ class LogPosterior:
         The instrument's aperture average (:mod:`.forward`).
     reference : model, optional
         ``f_ref`` of the discrepancy term (default: the layout's model).
+    kernel : {"compiled", "numpy"}
+        How coordinates become natural values and the log prior: in one compiled pass
+        where the priors allow it (default), or always with NumPy (the reference path
+        the compiled one is tested against).
     """
 
     def __init__(self, layout: Layout, data: FitData, priors: dict, *, likelihood="gaussian",
                  nu: float = 4.0, discrepancy: bool = False, batched: bool = True,
-                 linear: bool = False, fresnel: str = "eta_k", forward=None, reference=None):
+                 linear: bool = False, fresnel: str = "eta_k", forward=None, reference=None,
+                 kernel: str = "compiled"):
         if likelihood not in LIKELIHOODS:
             raise BRDFValueError(f"likelihood must be one of {LIKELIHOODS}; got {likelihood!r}")
         if not (isinstance(nu, int | float) and nu > 0 and math.isfinite(nu)):
             raise BRDFValueError(f"nu (Student-t degrees of freedom) must be > 0; got {nu!r}")
         if fresnel not in FRESNEL_COORDINATES:
             raise BRDFValueError(f"fresnel must be one of {FRESNEL_COORDINATES}; got {fresnel!r}")
+        if kernel not in KERNELS:
+            raise BRDFValueError(f"kernel must be one of {KERNELS}; got {kernel!r}")
         self.layout, self.data, self.likelihood, self.nu = layout, data, likelihood, float(nu)
         self._args = dict(likelihood=likelihood, nu=nu, discrepancy=discrepancy,
                           batched=batched, fresnel=fresnel, forward=forward,
-                          reference=reference)
+                          reference=reference, kernel=kernel)
         self.priors: dict[str, Prior] = priors
         self.discrepancy = bool(discrepancy)
         self.forward = forward
@@ -184,7 +193,7 @@ class LogPosterior:
         self.linear_labels = [layout.labels[j] for j in self.linear_idx]
         self.sampled_labels = [layout.labels[j] for j in self.sampled_idx] + self.extra
         self.ndim = self.sampled_idx.size + len(self.extra)
-        self._fast = self._fast_plan()
+        self._fast = self._fast_plan() if kernel == "compiled" else None
 
     # ------------------------------------------------------------ set-up
     def free_name_of(self, j: int) -> str:
