@@ -189,12 +189,12 @@ def _scaling(data: dict, folder: Path, n_texels: int) -> list[dict]:
     except ImportError:
         rows.append({"scheduler": "distributed", "workers": 2, "skipped": "no distributed"})
         return rows
-    from ..fit.texels.dask import _warm_worker
+    from ..fit.texels.schedulers import warm_worker
 
     t0 = time.perf_counter()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
-        client.run(_warm_worker)
+        client.run(warm_worker)
         start = time.perf_counter() - t0
         res, wall, maps_, _ = _run(data, folder, "scale-distributed-2", scheduler=client)
     r = row("distributed LocalCluster", 2, res, wall + start, start, maps_)

@@ -9,9 +9,9 @@
 
 from __future__ import annotations
 
-from .dask import SCHEDULERS, MissingDependencyError, connect, require_dask
 from .fit import TexelRun, fit_block, fit_texels
 from .maps import load_maps
+from .schedulers import SCHEDULERS, MissingDependencyError, connect, require_dask
 
 __all__ = ["fit_texels", "fit_block", "TexelRun", "MissingDependencyError", "SCHEDULERS",
            "require_dask", "connect", "load_maps"]

@@ -8,7 +8,7 @@ the maps file (:mod:`brdf.fit.texels.maps`): it writes each block as soon as its
 finishes and marks it done *after* the data, so a crash or kill loses at most
 the blocks in flight and a rerun skips the done blocks.
 
-Schedulers (:mod:`brdf.fit.texels.dask`)
+Schedulers (:mod:`brdf.fit.texels.schedulers`)
 ---------------------------------------
 - ``"processes"``, ``"threads"`` or ``"synchronous"``: a local pool kept for the
   whole run (default: a process pool when there are 64 texels or more to fit, else
@@ -34,14 +34,14 @@ import numpy as np
 from ..._checks import describe
 from ...errors import BRDFValueError
 from . import maps as _maps
-from .dask import (
+from .run import TexelRun, _fit_all, _Job, _jsonable_options, _RunOptions
+from .schedulers import (
     SCHEDULERS,
     MissingDependencyError,
     check_scheduler,
     connect,
     require_dask,
 )
-from .run import TexelRun, _fit_all, _Job, _jsonable_options, _RunOptions
 from .sources import BlockSpec, open_texels
 
 __all__ = ["fit_texels", "fit_block", "TexelRun", "MissingDependencyError", "SCHEDULERS",

@@ -17,7 +17,7 @@ import numpy as np
 
 from ...errors import BRDFValueError
 from . import maps as _maps
-from .dask import run_tasks
+from .schedulers import run_tasks
 from .sources import BlockSpec
 
 __all__ = ["TexelRun"]

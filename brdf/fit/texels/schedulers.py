@@ -22,7 +22,7 @@ from ..._checks import describe
 from ...errors import BRDFError, BRDFTypeError, BRDFValueError
 
 __all__ = ["SCHEDULERS", "EXTRA", "MissingDependencyError", "require_dask", "connect",
-           "check_scheduler", "run_tasks"]
+           "check_scheduler", "run_tasks", "warm_worker"]
 
 SCHEDULERS = ("processes", "threads", "synchronous")
 EXTRA = "dask[array,distributed]"
@@ -90,10 +90,10 @@ def run_tasks(client, name, workers, fn, items, args, finished, prefix) -> float
     return 0.0
 
 
-_BARRIER = None  # a worker's copy of its pool's start barrier (set by _warm_worker)
+_BARRIER = None  # a worker's copy of its pool's start barrier (set by warm_worker)
 
 
-def _warm_worker(barrier=None) -> None:
+def warm_worker(barrier=None) -> None:
     """Pool initializer: import the fitting code and run one tiny Lambert + GGX block
     fit (checks, layout, the compiled solver loaded from numba's cache, the standard
     errors) once per worker process, while the pool starts, rather than inside its
@@ -136,7 +136,7 @@ def _ready(timeout: float) -> int:
 @contextlib.contextmanager
 def _pool(name: str, workers: int | None):
     """``(pool, start seconds)``: ``None`` for synchronous; a process pool is started
-    (every worker spawned and through :func:`_warm_worker`) before it is handed over."""
+    (every worker spawned and through :func:`warm_worker`) before it is handed over."""
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     if name == "synchronous":
@@ -150,7 +150,7 @@ def _pool(name: str, workers: int | None):
         import multiprocessing
 
         ctx = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=_warm_worker,
+        pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=warm_worker,
                                    initargs=(ctx.Barrier(n),))
     try:
         if name != "threads":
