@@ -93,7 +93,7 @@ def _rows(comp, dataset: str, loss: str, truth=None, test=None, wavelengths=None
 def demo_campaign(seed: int = 0):
     """(truth, dataset, model, spectral) of ``brdf demo``'s fit step (417 x 16 bands)."""
     from .. import measure
-    from ..demo.material import BANDS, _candidates, truth_model
+    from ..demo.material import BANDS, candidates, truth_model
     from ..measure import Instrument, plans
 
     plan = plans.grid(np.deg2rad([0.0, 20.0, 40.0, 60.0]), np.deg2rad(np.arange(0.0, 81.0, 10.0)),
@@ -102,7 +102,7 @@ def demo_campaign(seed: int = 0):
         warnings.simplefilter("ignore")
         ds = measure.simulate(truth_model(), plan, Instrument(wavelengths=BANDS), "default",
                               seed=seed, progress=False)
-    _, model, spectral = _candidates()[1]
+    _, model, spectral = candidates()[1]
     return truth_model(), ds, model, spectral
 
 

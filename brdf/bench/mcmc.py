@@ -92,11 +92,11 @@ def _emcee_overhead(n_steps: int, seed: int = 0) -> float:
     a vectorised log-probability that costs nothing."""
     import emcee
 
-    from ..fit.bayes.mcmc import _moves
+    from ..fit.bayes.mcmc import emcee_moves
 
     rng = np.random.default_rng(seed)
     s = emcee.EnsembleSampler(32, 3, lambda p: -0.5 * np.sum(p * p, axis=1), vectorize=True,
-                              moves=_moves("de"))
+                              moves=emcee_moves("de"))
     s.random_state = np.random.RandomState(seed).get_state()
     t0 = time.perf_counter()
     s.run_mcmc(rng.standard_normal((32, 3)), n_steps, progress=False)

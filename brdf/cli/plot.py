@@ -73,9 +73,9 @@ def run(args: argparse.Namespace) -> int:
     space = parse_colour_space(args.colour_space)
     mats = [load(args.measured, what="MEASURED", colour_space=space)]
     mats += [load(f, what=f"FIT {f!r}", colour_space=space) for f in args.fits]
-    from ..plots import _short_name
+    from ..plots import short_name
 
-    names = [_short_name(s) for s in [args.measured, *args.fits]]
+    names = [short_name(s) for s in [args.measured, *args.fits]]
     result = plot(mats, args.output, theta_i=np.radians(theta_deg), names=names, bands=bands,
                   lights=lights, spheres_path=spheres, size=(width, height),
                   wavelengths=parse_grid(args.wavelengths), exposure=args.exposure,

@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 __all__ = ["truth_model", "BANDS", "LIGHTS", "step_generate", "step_fit", "step_estimate",
-           "step_render"]
+           "step_render", "candidates"]
 
 #: Spectrometer band centres of the demo campaign (nm).
 BANDS = np.arange(400.0, 701.0, 20.0)
@@ -63,7 +63,7 @@ def _albedo_error(albedo: np.ndarray) -> float:
     return float(np.max(np.abs(albedo - ref) / ref))
 
 
-def _candidates():
+def candidates():
     """The models the demo fits, each with its spectral layout: (label, model, spectral)."""
     from .. import models
 
@@ -84,7 +84,7 @@ def step_fit(ctx) -> dict:
 
     ds = ctx.objects["campaign"]
     table, results = [], {}
-    for label, model, spectral in _candidates():
+    for label, model, spectral in candidates():
         r = fit.fit(model, ds, spectral=spectral)
         results[label] = r
         table.append({"model": label, "n_params": int(r.theta.size), "rmse": r.rmse,

@@ -345,7 +345,7 @@ def plan(layout, loss: str, *, per_decade: int = 4) -> Plan | None:
 
 def weights(loss: str, data) -> tuple[np.ndarray, np.ndarray]:
     """(y, w), (N, L) C-contiguous: the residual is w * (f - y), 0 where masked."""
-    from .losses import _relative_floor
+    from .losses import relative_floor
 
     y = data.values if data.values.ndim == 2 else data.values[:, None]
     m = data.mask if data.mask.ndim == 2 else data.mask[:, None]
@@ -355,7 +355,7 @@ def weights(loss: str, data) -> tuple[np.ndarray, np.ndarray]:
     elif loss == "cosine":
         w = np.broadcast_to(np.maximum(data.wi[:, 2], 0.0)[:, None], y.shape)
     elif loss == "relative":
-        w = 1.0 / np.maximum(np.abs(y), _relative_floor(data))
+        w = 1.0 / np.maximum(np.abs(y), relative_floor(data))
     else:
         w = np.ones(y.shape)
     w = np.where(m, w, 0.0)

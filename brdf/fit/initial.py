@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import BRDFError
 from .layout import Entry
-from .losses import _relative_floor
+from .losses import relative_floor
 from .objective import Objective
 
 __all__ = ["Start", "starting_points"]
@@ -110,7 +110,7 @@ def _linear_weights(obj: Objective) -> np.ndarray:
     if loss == "cosine":
         return c
     if loss == "relative":
-        return 1.0 / np.maximum(np.abs(y), _relative_floor(d))
+        return 1.0 / np.maximum(np.abs(y), relative_floor(d))
     if loss == "log":
         return c / (1.0 + np.maximum(y * c, 0.0))
     if loss == "cbrt":

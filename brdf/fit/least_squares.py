@@ -18,7 +18,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .._checks import describe
-from .._threads import numba_threads
+from .._threads import auto_threads, numba_threads
 from ..errors import BRDFTypeError, BRDFValueError
 from . import compiled
 from ._lm import lm_refine
@@ -95,16 +95,6 @@ def time_eval(model, data, *, batch: int = EVAL_BATCH, min_seconds: float = 0.05
             dt = time.perf_counter() - t0
             best, total, n = min(best, dt), total + dt, n + 1
     return best / wi.shape[0]
-
-
-def _auto_threads(threads: int | None, n_values: int) -> int | None:
-    # The models' compiled kernels are numba ``parallel=True``.  On small problems the
-    # fork/join of each call dominates: measured here (2 cores, loaded machine) a GGX
-    # eval of 400 samples took 10-20 ms with 2 threads and 0.04 ms with one.  A fit
-    # makes hundreds of small calls, so below ~2e5 values it runs single-threaded.
-    if threads is not None:
-        return threads
-    return 1 if n_values < 200_000 else None
 
 
 class _Problem:
@@ -251,7 +241,7 @@ def fit(
     if not isinstance(n_starts, int | np.integer) or n_starts < 1:
         raise BRDFValueError(f"n_starts must be an integer >= 1; got {n_starts!r}")
     fd = as_fit_data(data, nan_policy=nan_policy)
-    with numba_threads(_auto_threads(threads, fd.n_values)):
+    with numba_threads(auto_threads(threads, fd.n_values)):
         return _fit(model_or_name, fd, loss, fixed=fixed, initial=initial, spectral=spectral,
                     init=init, n_starts=n_starts, nan_policy=nan_policy,
                     absolute_sigma=absolute_sigma, jac=jac, ftol=ftol, xtol=xtol, gtol=gtol,

@@ -37,7 +37,7 @@ from ..errors import BRDFValueError
 if TYPE_CHECKING:  # for the annotations only: brdf fit --help imports this module
     from .data import FitData
 
-__all__ = ["LOSSES", "default_loss", "check_loss", "residuals", "metrics"]
+__all__ = ["LOSSES", "default_loss", "check_loss", "residuals", "metrics", "relative_floor"]
 
 LOSSES = ("wls", "l2", "cosine", "log", "cbrt", "relative")
 
@@ -75,7 +75,9 @@ def _log1p_safe(x: np.ndarray) -> np.ndarray:
     return np.log1p(np.maximum(x, -1.0 + 1e-12))
 
 
-def _relative_floor(data: FitData) -> float:
+def relative_floor(data: FitData) -> float:
+    """The smallest |y| a relative residual divides by: 1e-9 of the largest unmasked |y|
+    (at least 1e-300), so a zero measurement neither divides by zero nor dominates."""
     ymax = float(np.max(np.abs(data.values[data.mask]))) if data.mask.any() else 0.0
     return max(1e-9 * ymax, 1e-300)
 
@@ -102,7 +104,7 @@ def residual_function(loss: str, data: FitData) -> Callable[[np.ndarray], np.nda
         ty = np.cbrt(y * c)
         return lambda f: (np.cbrt(f * c) - ty)[m]
     if loss == "relative":
-        w = 1.0 / np.maximum(np.abs(y), _relative_floor(data))
+        w = 1.0 / np.maximum(np.abs(y), relative_floor(data))
         return lambda f: ((f - y) * w)[m]
     raise BRDFValueError(f"loss must be one of {LOSSES}; got {loss!r}")
 
@@ -133,7 +135,7 @@ def metrics(f: np.ndarray, data: FitData) -> dict[str, float]:
         r = residuals(name, f, data)
         out[key] = float(np.sqrt(np.sum(r * r) / n))
     y = np.abs(data.values[m])
-    keep = y > _relative_floor(data)
+    keep = y > relative_floor(data)
     rel = np.abs(d[keep]) / y[keep] if keep.any() else np.zeros(1)
     out["rel_error_mean"] = float(np.mean(rel))
     out["rel_error_median"] = float(np.median(rel))

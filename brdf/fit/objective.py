@@ -23,7 +23,7 @@ from ..errors import BRDFValueError
 from ..models.derivatives import supports, value_and_derivatives
 from .data import FitData
 from .layout import Layout, with_values
-from .losses import _relative_floor, residual_function
+from .losses import relative_floor, residual_function
 
 __all__ = ["Objective"]
 
@@ -252,7 +252,7 @@ def residual_derivative(loss: str, data: FitData):
     if loss == "cosine":
         return lambda f: c
     if loss == "relative":
-        w = 1.0 / np.maximum(np.abs(data.values), _relative_floor(data))
+        w = 1.0 / np.maximum(np.abs(data.values), relative_floor(data))
         return lambda f: w
     if loss == "log":
         def dlog(f):
@@ -262,7 +262,7 @@ def residual_derivative(loss: str, data: FitData):
 
         return dlog
     if loss == "cbrt":
-        floor = _relative_floor(data)  # d cbrt(x)/dx is infinite at 0: bounded at 1e-9 max|y|
+        floor = relative_floor(data)  # d cbrt(x)/dx is infinite at 0: bounded at 1e-9 max|y|
 
         def dcbrt(f):
             x = np.maximum(np.abs(f * c), floor)

@@ -39,7 +39,7 @@ from ..errors import BRDFValueError
 from ..traits import CHANNEL_WAVELENGTHS, CHANNELS, DEFAULT_SPACE
 
 __all__ = ["CHANNELS", "DEFAULT_SPACE", "UPSAMPLING", "CHANNEL_WAVELENGTHS", "basis",
-           "rgb_to_spectral", "check_space"]
+           "rgb_to_spectral", "check_space", "to_srgb_matrix"]
 
 UPSAMPLING = "Mallett 2019"
 
@@ -84,7 +84,7 @@ def _d65_correction() -> np.ndarray:
 
 
 @lru_cache(maxsize=8)
-def _to_srgb(colour_space: str) -> np.ndarray:
+def to_srgb_matrix(colour_space: str) -> np.ndarray:
     """3 x 3 matrix from linear ``colour_space`` RGB to linear sRGB."""
     import colour
 
@@ -120,7 +120,7 @@ def basis(wavelengths, colour_space: str = DEFAULT_SPACE) -> np.ndarray:
     grid = np.asarray(msds.wavelengths, dtype=float)
     vals = np.asarray(msds.values, dtype=float)  # (K, 3)
     b = np.stack([np.interp(wl, grid, vals[:, k]) for k in range(3)])  # (3, L) sRGB basis
-    return _to_srgb(colour_space).T @ (_d65_correction() @ b)
+    return to_srgb_matrix(colour_space).T @ (_d65_correction() @ b)
 
 
 def rgb_to_spectral(rgb, wavelengths, colour_space: str = DEFAULT_SPACE) -> np.ndarray:

@@ -19,7 +19,7 @@ from .spheres import SphereComparison, compare_on_sphere, de_stats, sphere_figur
 
 __all__ = ["plot", "in_plane", "lobe_figure", "compare_on_sphere", "sphere_figure", "de_stats",
            "basis_for", "channel_values", "Basis", "InPlane", "SphereComparison",
-           "DEFAULT_BANDS", "check_incidences"]
+           "DEFAULT_BANDS", "check_incidences", "short_name"]
 
 
 def plot(materials, lobes_path: str | os.PathLike, *, theta_i=(0.0, 0.5236, 1.0472),
@@ -57,7 +57,7 @@ def plot(materials, lobes_path: str | os.PathLike, *, theta_i=(0.0, 0.5236, 1.04
 
     mats = [load(m) for m in materials]
     if names is None:
-        names = [_short_name(m) for m in materials]
+        names = [short_name(m) for m in materials]
     data = in_plane(mats, theta_i, names=names, bands=bands)
     paths = [str(save_figure(lobe_figure(data), lobes_path, dpi=dpi))]
     out = {"paths": paths, "basis": data.basis.description, "dE00": None}
@@ -75,7 +75,7 @@ def plot(materials, lobes_path: str | os.PathLike, *, theta_i=(0.0, 0.5236, 1.04
     return out
 
 
-def _short_name(spec, limit: int = 40) -> str:
+def short_name(spec, limit: int = 40) -> str:
     """How a legend names a material spec: a file's name, or the spec text, shortened."""
     if isinstance(spec, (str, os.PathLike)):
         text = str(spec)

@@ -107,16 +107,16 @@ def channel_values(material, wi, wo, basis: Basis) -> np.ndarray:
         return np.repeat(f, len(basis.labels), axis=1)
     if basis.kind == "rgb":
         if t.is_rgb:
-            from ..materials.rgb import _to_srgb
+            from ..materials.rgb import to_srgb_matrix
 
-            return np.asarray(material.eval(wi, wo), float) @ _to_srgb(t.colour_space).T
+            return np.asarray(material.eval(wi, wo), float) @ to_srgb_matrix(t.colour_space).T
         return _xyz_to_srgb(_d65_xyz(material, wi, wo))
     if t.is_rgb:  # grey basis: luminance of the channels
         import colour
 
-        from ..materials.rgb import _to_srgb
+        from ..materials.rgb import to_srgb_matrix
 
-        rgb = np.asarray(material.eval(wi, wo), float) @ _to_srgb(t.colour_space).T
+        rgb = np.asarray(material.eval(wi, wo), float) @ to_srgb_matrix(t.colour_space).T
         m = np.asarray(colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ, float)
         return (rgb @ m[1])[:, None]
     return _d65_xyz(material, wi, wo)[:, 1:2]

@@ -104,6 +104,39 @@ def test_no_import_runs_up_a_layer():
     assert not bad, "imports against docs/architecture.md:\n" + "\n".join(bad)
 
 
+def private_imports(root: Path, layers: dict[str, int], tops=TOPS) -> list[str]:
+    """Every ``from x import _name`` (or import from a private module ``x._y``) between two
+    packages; brdf's own bottom modules (``brdf._checks``, ``brdf._hdf5``) serve all of brdf."""
+    bad = []
+    for name, path in modules(root, tops).items():
+        own = package_of(name, layers)
+        is_pkg = path.name == "__init__.py"
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if node.level:
+                base = name.split(".") if is_pkg else name.split(".")[:-1]
+                base = base[: len(base) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            other = package_of(mod, layers)
+            if other is None or other == own or (other == "brdf" and own.startswith("brdf.")):
+                continue
+            inner = mod[len(other):].split(".")[1:]
+            names = [a.name for a in node.names]
+            bad += [f"{path.relative_to(root)}:{node.lineno}: {n} from {mod}" for n in names
+                    if any(p.startswith("_") for p in inner)
+                    or (n.startswith("_") and not n.startswith("__"))]
+    return bad
+
+
+def test_no_private_name_is_imported_across_packages():
+    """What two packages share is public, with a docstring."""
+    bad = private_imports(ROOT, read_layers(ROOT / "docs" / "architecture.md"))
+    assert not bad, "private names across packages:\n" + "\n".join(bad)
+
+
 # -- the test of the test: a synthetic tree ------------------------------------------------
 
 TABLE = """| layer | packages |
@@ -155,3 +188,14 @@ def test_a_module_outside_the_table_fails(tmp_path):
     (root / "extra" / "__init__.py").write_text("")
     bad = violations(root, layers, ("brdf", "extra"))
     assert len(bad) == 1 and "module extra is in no layer" in bad[0], bad
+
+
+def test_a_private_name_across_packages_fails(tmp_path):
+    root, layers = _tree(tmp_path, "def _f():\n    return 1\n")
+    (root / "brdf" / "low" / "_impl.py").write_text("X = 1\n")
+    assert private_imports(root, layers, ("brdf",)) == []
+    (root / "brdf" / "high" / "run.py").write_text(
+        "from ..low.core import _f\nfrom brdf.low._impl import X\nfrom ..errors import E\n")
+    bad = private_imports(root, layers, ("brdf",))
+    assert len(bad) == 2 and "_f from brdf.low.core" in bad[0] and "brdf.low._impl" in bad[1]
+

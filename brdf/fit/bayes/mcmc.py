@@ -39,11 +39,11 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..._checks import describe
-from ..._threads import numba_threads
+from ..._threads import auto_threads, numba_threads
 from ...errors import BRDFValueError
 from ..data import FitData, as_fit_data
 from ..forward import from_data
-from ..least_squares import _auto_threads, fit
+from ..least_squares import fit
 from . import diagnostics
 from .chains import BufferedHDFBackend, run_group
 from .likelihood import LogPosterior
@@ -57,7 +57,7 @@ from .options import (
 from .posterior import Posterior, predictive_coverage
 from .priors import resolve_priors
 
-__all__ = ["sample"]
+__all__ = ["sample", "emcee_moves"]
 
 
 def _split(fd: FitData, holdout: float, rng: np.random.Generator):
@@ -136,7 +136,9 @@ def _backends(path, run: str, n_ens: int, n_walkers: int, ndim: int, resume: boo
     return out
 
 
-def _moves(name: str):
+def emcee_moves(name: str):
+    """emcee's moves for ``name``: ``"de"`` differential evolution (80 %) with its snooker
+    variant (20 %); anything else None, emcee's default stretch move."""
     if name == "de":
         return [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
     return None  # emcee's default stretch move
@@ -267,7 +269,7 @@ def sample(
                             else "full")
     train, held, i_tr, i_ho = _split(fd, po.holdout, rng)
     stored = _stored_summary(backend, run) if resume else None
-    with numba_threads(_auto_threads(so.threads, train.n_values)):
+    with numba_threads(auto_threads(so.threads, train.n_values)):
         t_fit = time.perf_counter()
         if start is None:
             start = fit(model_or_name, train, fixed=fixed, spectral=spectral,
@@ -287,7 +289,7 @@ def sample(
         samplers, todo = [], []
         for k, (b, resumes) in enumerate(backends):
             s = emcee.EnsembleSampler(n_walkers, ndim, post, vectorize=True, backend=b,
-                                      moves=_moves(so.moves))
+                                      moves=emcee_moves(so.moves))
             if resumes:
                 todo.append(None)
             else:
