@@ -199,3 +199,13 @@ def test_a_private_name_across_packages_fails(tmp_path):
     bad = private_imports(root, layers, ("brdf",))
     assert len(bad) == 2 and "_f from brdf.low.core" in bad[0] and "brdf.low._impl" in bad[1]
 
+
+def test_every_public_package_is_an_attribute_of_brdf():
+    """``import brdf; brdf.materials`` loads it (PEP 562), for every public module of brdf/."""
+    import brdf
+
+    public = {p.stem if p.suffix == ".py" else p.name for p in (ROOT / "brdf").iterdir()
+              if not p.name.startswith("_")
+              and (p.suffix == ".py" or (p / "__init__.py").is_file())}
+    assert set(brdf._SUBMODULES) == public
+    assert brdf.materials.load is not None and "materials" in dir(brdf)
