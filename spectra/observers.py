@@ -35,10 +35,6 @@ class Observer:
     wavelengths: np.ndarray  # (N,) nm
     values: np.ndarray  # (N, 3)
 
-    def to_msds(self) -> colour.MultiSpectralDistributions:
-        """A fresh copy of colour-science's dataset (safe to align in place)."""
-        return colour.MSDS_CMFS[OBSERVERS[self.name]].copy()
-
 
 def _canonical(name: str) -> str:
     if isinstance(name, Observer):

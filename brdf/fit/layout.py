@@ -17,7 +17,7 @@ Jacobian exploits: one evaluation perturbs all bands of a parameter at once.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -277,10 +277,3 @@ class Layout:
 
     def units(self) -> dict[str, str]:
         return {n: str(getattr(d, "unit", "")) for n, d in self.decls.items()}
-
-
-def check_names(names: Iterable[str], layout: Layout, label: str) -> None:
-    """Raise :class:`BRDFKeyError` for names the model does not have."""
-    for k in names:
-        if k not in layout.decls:
-            raise BRDFKeyError(f"{label} names {k!r}; the model has {list(layout.decls)}")

@@ -72,11 +72,6 @@ class Plan:
     left_out: list = field(default_factory=list)
     lit: np.ndarray | None = None  # (M,) visible points some light (or the ambient) lights
 
-    @property
-    def band_mask(self) -> np.ndarray:
-        return np.isin(self.all_wavelengths, self.wavelengths)
-
-
 def _normalised_spectrum(spd, wavelengths: np.ndarray, observer: str) -> np.ndarray:
     """E(λ_k) scaled so that ∫ E ȳ dλ (1 nm) = 1: the band-sampled light of the cube."""
     import spectra

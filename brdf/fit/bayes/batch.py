@@ -30,7 +30,7 @@ from ...models.kernels import FRESNEL_KINDS, constants
 from ...models.primitives import fresnel_term
 from . import kernel
 
-__all__ = ["compile_batch", "analyse", "BatchLikelihood"]
+__all__ = ["analyse", "BatchLikelihood"]
 
 _OPTS = dict(error_model="numpy", fastmath=False, cache=True)
 
@@ -199,12 +199,6 @@ class BatchLikelihood:
 
 
 _SPEC_ROLES = {"alpha": "alpha", "eta": "eta", "k": "k", "f0": "f0"}
-
-
-def compile_batch(post) -> BatchLikelihood | None:
-    """A :class:`BatchLikelihood` for ``post``'s model, or ``None`` when not covered."""
-    found = analyse(post)
-    return None if found is None else BatchLikelihood(post, found)
 
 
 def analyse(post):
