@@ -29,8 +29,13 @@ __all__ = [
 WAVELENGTH_RANGE_NM = (200.0, 3000.0)
 
 
-def did_you_mean(word: Any, choices, n: int = 3) -> str:
+def did_you_mean(word: Any, choices, n: int = 3, cutoff: float = 0.6,
+                 ignore_case: bool = False) -> str:
     """``"did you mean 'ggx'?"`` for the closest of ``choices`` to ``word``, or ``""``.
+
+    At most ``n`` names whose :func:`difflib.get_close_matches` ratio is >= ``cutoff``
+    (in [0, 1]); ``ignore_case`` compares lower-cased names and suggests them as spelt in
+    ``choices``.  The one "did you mean" of brdf and spectra.
 
     Examples
     --------
@@ -39,7 +44,10 @@ def did_you_mean(word: Any, choices, n: int = 3) -> str:
     """
     import difflib
 
-    near = difflib.get_close_matches(str(word), list(choices), n=n, cutoff=0.6)
+    choices = [str(c) for c in choices]
+    spelt = {c.lower() if ignore_case else c: c for c in choices}
+    key = str(word).lower() if ignore_case else str(word)
+    near = [spelt[c] for c in difflib.get_close_matches(key, list(spelt), n=n, cutoff=cutoff)]
     return f"did you mean {' or '.join(repr(x) for x in near)}?" if near else ""
 
 

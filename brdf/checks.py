@@ -22,10 +22,12 @@ from ._checks import (
     check_nanometres,
     check_strictly_increasing,
     describe,
+    did_you_mean,
 )
 
 __all__ = [
     "describe",
+    "did_you_mean",
     "as_float_array",
     "as_directions",
     "check_finite",

@@ -9,7 +9,6 @@ irradiance in W m^-2 nm^-1) or ``Y=`` (the light's own tristimulus Y,
 
 from __future__ import annotations
 
-import difflib
 import functools
 import os
 import re
@@ -19,7 +18,7 @@ from typing import Any
 import colour
 import numpy as np
 
-from brdf.checks import as_float_array, check_in_range
+from brdf.checks import as_float_array, check_in_range, did_you_mean
 from brdf.errors import BRDFKeyError, BRDFTypeError, BRDFValueError
 
 from ._cache import bound_colour_caches, register
@@ -291,9 +290,8 @@ def _by_name(name: str, kw: dict) -> Spectrum:
         return _daylight(float(match.group(1)))
     candidates = sorted({k for _, k in _NAMES.values()}) + ["daylight", "blackbody", "led",
                                                              "laser"]
-    lower = {c.lower(): c for c in candidates}
-    close = [lower[c] for c in difflib.get_close_matches(key, list(lower), n=4, cutoff=0.4)]
-    hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    hint = did_you_mean(key, candidates, n=4, cutoff=0.4, ignore_case=True)
+    hint = f"; {hint}" if hint else ""
     raise BRDFKeyError(
         f"light {name!r} is unknown{hint} (light_names() lists all; a file path needs a "
         f"'/' or a suffix such as .csv)"

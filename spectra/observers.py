@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import functools
 import re
 from dataclasses import dataclass
@@ -10,6 +9,7 @@ from dataclasses import dataclass
 import colour
 import numpy as np
 
+from brdf.checks import did_you_mean
 from brdf.errors import BRDFKeyError, BRDFTypeError
 
 __all__ = ["Observer", "observer", "OBSERVERS"]
@@ -46,10 +46,10 @@ def _canonical(name: str) -> str:
     key = re.sub(r"[^a-z0-9]", "", name.lower().replace("°", ""))
     if key in _ALIASES:
         return _ALIASES[key]
-    close = difflib.get_close_matches(name, list(OBSERVERS), n=2, cutoff=0.3)
+    hint = did_you_mean(name, OBSERVERS, n=2, cutoff=0.3)
     raise BRDFKeyError(
         f"observer {name!r} is unknown; expected one of {list(OBSERVERS)}"
-        + (f" (closest: {close})" if close else "")
+        + (f"; {hint}" if hint else "")
     )
 
 
