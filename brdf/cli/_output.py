@@ -13,7 +13,7 @@ import json
 from typing import Any
 
 __all__ = ["add_common_flags", "add_debug_flag", "add_json_flag", "add_quiet_flag", "emit",
-           "to_jsonable"]
+           "to_jsonable", "name_value_pairs"]
 
 
 def _has(parser: argparse.ArgumentParser, flag: str) -> bool:
@@ -62,3 +62,21 @@ def emit(args: argparse.Namespace, summary: str, payload: dict[str, Any]) -> Non
         print(json.dumps(to_jsonable(payload), indent=None, sort_keys=False))
     else:
         print(summary)
+
+
+def name_value_pairs(items, flag: str) -> dict:
+    """``["NAME=VALUE", ...]`` (a repeatable flag such as ``--fix``) -> ``{NAME: value}``:
+    the one NAME=VALUE parser of the commands.  A value is read as JSON (``0.3``,
+    ``[0.1, 0.2]``, ``true``), else kept as text; a missing ``=`` is one clear error."""
+    from ..errors import BRDFValueError
+
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise BRDFValueError(f"{flag} expects NAME=VALUE; got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = json.loads(v)
+        except json.JSONDecodeError:
+            out[k.strip()] = v
+    return out

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ._output import emit
+from ._output import emit, name_value_pairs
 
 __all__ = ["add_arguments", "run"]
 
@@ -48,21 +48,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="seconds to wait for the scheduler address (default 10)")
 
 
-def _pairs(items, flag: str) -> dict:
-    from ..errors import BRDFValueError
-
-    out = {}
-    for item in items or ():
-        if "=" not in item:
-            raise BRDFValueError(f"{flag} expects NAME=VALUE; got {item!r}")
-        k, v = item.split("=", 1)
-        try:
-            out[k.strip()] = json.loads(v)
-        except json.JSONDecodeError:
-            out[k.strip()] = v
-    return out
-
-
 def _mcmc_arg(text: str | None):
     from ..errors import BRDFValueError
 
@@ -96,9 +81,9 @@ def run(args: argparse.Namespace) -> int:
         raise BRDFValueError("--per-texel needs -o MAPS: the HDF5 file of the parameter maps")
     options = {}
     if getattr(args, "fix", None):
-        options["fixed"] = _pairs(args.fix, "--fix")
+        options["fixed"] = name_value_pairs(args.fix, "--fix")
     if getattr(args, "init", None):
-        options["initial"] = _pairs(args.init, "--init")
+        options["initial"] = name_value_pairs(args.init, "--init")
     for key in ("spectral", "nan_policy"):
         if getattr(args, key, None) is not None:
             options[key] = getattr(args, key)

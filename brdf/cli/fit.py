@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ._output import add_json_flag, add_quiet_flag, emit, to_jsonable
+from ._output import add_json_flag, add_quiet_flag, emit, name_value_pairs, to_jsonable
 
 HELP = "fit analytic models to a measured BRDF; report error against run time"
 
@@ -25,25 +25,6 @@ _JSON_KEYS = ("model", "params", "stderr", "metrics", "fit_seconds", "eval_ns_pe
 
 
 _DIFFUSE = ("lambert", "oren_nayar")
-
-
-def _value(text: str):
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
-def _pairs(items, flag):
-    from ..errors import BRDFValueError
-
-    out = {}
-    for item in items or ():
-        if "=" not in item:
-            raise BRDFValueError(f"{flag} expects NAME=VALUE; got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = _value(v)
-    return out
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -130,9 +111,9 @@ def run(args: argparse.Namespace) -> int:
         names = single + [f"lambert+{n}" for n in single if n not in _DIFFUSE]
     else:
         names = [_model_arg(m) for m in args.model]
-    options = dict(loss=args.loss, fixed=_pairs(args.fix, "--fix") or None,
-                   initial=_pairs(args.init, "--init") or None, spectral=args.spectral,
-                   nan_policy=args.nan_policy)
+    options = dict(loss=args.loss, fixed=name_value_pairs(args.fix, "--fix") or None,
+                   initial=name_value_pairs(args.init, "--init") or None,
+                   spectral=args.spectral, nan_policy=args.nan_policy)
     if args.instrument:
         options["instrument"] = True
     many = args.all or len(names) > 1

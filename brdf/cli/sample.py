@@ -69,9 +69,9 @@ def add_model_arguments(parser: argparse.ArgumentParser) -> None:
 def model_of(args: argparse.Namespace) -> tuple:
     """``(model, fixed)`` from the parsed model arguments (:func:`brdf.materials.model_of`)."""
     from ..materials import model_of as _model_of
-    from .fit import _pairs
+    from ._output import name_value_pairs
 
-    return _model_of(args.model, what="--model"), _pairs(args.fix, "--fix") or None
+    return _model_of(args.model, what="--model"), name_value_pairs(args.fix, "--fix") or None
 
 
 def run(args: argparse.Namespace) -> int:
