@@ -52,8 +52,10 @@ def _write(name, tmp_path):
         return path
     if name == "store":
         path = tmp_path / "t.h5"
-        Table([Axis("theta_i", [0, 1.0]), Axis("theta_o", [0, 1.0]), Axis("phi_d", [0, 3.0])],
-              np.ones((2, 2, 2))).save(path)
+        Table(
+            [Axis("theta_i", [0, 1.0]), Axis("theta_o", [0, 1.0]), Axis("phi_d", [0, 3.0])],
+            np.ones((2, 2, 2)),
+        ).save(path)
         return path
     wi, wo, f = _lambert_data()
     if name == "measure":
@@ -72,16 +74,26 @@ def _write(name, tmp_path):
         from .test_texels_helpers import sv_file
 
         path = tmp_path / "maps.h5"
-        fit_texels("blinn_phong", sv_file(tmp_path / "sv.h5"), path, block=4,
-                   scheduler="synchronous", progress=False)
+        fit_texels(
+            "blinn_phong",
+            sv_file(tmp_path / "sv.h5"),
+            path,
+            block=4,
+            scheduler="synchronous",
+            progress=False,
+        )
         return path
     if name == "chains":
         from brdf.fit import sample
 
         path = tmp_path / "chains.h5"
         sig = np.full(f.shape, 1e-3)
-        sample("lambert", {"wi": wi, "wo": wo, "values": f, "sigma": sig}, max_steps=100,
-               progress=False).save(path)
+        sample(
+            "lambert",
+            {"wi": wi, "wo": wo, "values": f, "sigma": sig},
+            max_steps=100,
+            progress=False,
+        ).save(path)
         return path
     raise AssertionError(f"no writer for {name!r} in this test: add one beside the entry")
 

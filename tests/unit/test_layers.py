@@ -86,16 +86,19 @@ def violations(root: Path, layers: dict[str, int], tops=TOPS) -> list[str]:
             if other is None or other == own:
                 continue
             if layers[other] >= layers[own]:
-                bad.append(f"{path.relative_to(root)}:{line}: {own} (layer {layers[own]}) "
-                           f"imports {target} ({other}, layer {layers[other]})")
+                bad.append(
+                    f"{path.relative_to(root)}:{line}: {own} (layer {layers[own]}) "
+                    f"imports {target} ({other}, layer {layers[other]})"
+                )
     return bad
 
 
 def test_the_table_names_every_package():
     layers = read_layers(ROOT / "docs" / "architecture.md")
     assert layers["brdf"] == 0 and layers["spectra"] == 1
-    subpackages = {f"brdf.{p.name}" for p in (ROOT / "brdf").iterdir()
-                   if (p / "__init__.py").is_file()}
+    subpackages = {
+        f"brdf.{p.name}" for p in (ROOT / "brdf").iterdir() if (p / "__init__.py").is_file()
+    }
     assert subpackages <= set(layers), sorted(subpackages - set(layers))
 
 
@@ -123,11 +126,14 @@ def private_imports(root: Path, layers: dict[str, int], tops=TOPS) -> list[str]:
             other = package_of(mod, layers)
             if other is None or other == own or (other == "brdf" and own.startswith("brdf.")):
                 continue
-            inner = mod[len(other):].split(".")[1:]
+            inner = mod[len(other) :].split(".")[1:]
             names = [a.name for a in node.names]
-            bad += [f"{path.relative_to(root)}:{node.lineno}: {n} from {mod}" for n in names
-                    if any(p.startswith("_") for p in inner)
-                    or (n.startswith("_") and not n.startswith("__"))]
+            bad += [
+                f"{path.relative_to(root)}:{node.lineno}: {n} from {mod}"
+                for n in names
+                if any(p.startswith("_") for p in inner)
+                or (n.startswith("_") and not n.startswith("__"))
+            ]
     return bad
 
 
@@ -169,13 +175,16 @@ def test_a_tree_that_keeps_its_layers_passes(tmp_path):
     assert violations(root, layers, ("brdf",)) == []
 
 
-@pytest.mark.parametrize("upward", [
-    "def f():\n    from ..high import run\n    return run\n",  # inside a function
-    "from brdf.high import run\n",
-    "import brdf.high.run\n",
-    "from .. import high\n",
-    "from ..high.run import *\n",
-])
+@pytest.mark.parametrize(
+    "upward",
+    [
+        "def f():\n    from ..high import run\n    return run\n",  # inside a function
+        "from brdf.high import run\n",
+        "import brdf.high.run\n",
+        "from .. import high\n",
+        "from ..high.run import *\n",
+    ],
+)
 def test_an_upward_import_fails(tmp_path, upward):
     root, layers = _tree(tmp_path, upward)
     bad = violations(root, layers, ("brdf",))
@@ -195,7 +204,8 @@ def test_a_private_name_across_packages_fails(tmp_path):
     (root / "brdf" / "low" / "_impl.py").write_text("X = 1\n")
     assert private_imports(root, layers, ("brdf",)) == []
     (root / "brdf" / "high" / "run.py").write_text(
-        "from ..low.core import _f\nfrom brdf.low._impl import X\nfrom ..errors import E\n")
+        "from ..low.core import _f\nfrom brdf.low._impl import X\nfrom ..errors import E\n"
+    )
     bad = private_imports(root, layers, ("brdf",))
     assert len(bad) == 2 and "_f from brdf.low.core" in bad[0] and "brdf.low._impl" in bad[1]
 
@@ -204,8 +214,10 @@ def test_every_public_package_is_an_attribute_of_brdf():
     """``import brdf; brdf.materials`` loads it (PEP 562), for every public module of brdf/."""
     import brdf
 
-    public = {p.stem if p.suffix == ".py" else p.name for p in (ROOT / "brdf").iterdir()
-              if not p.name.startswith("_")
-              and (p.suffix == ".py" or (p / "__init__.py").is_file())}
+    public = {
+        p.stem if p.suffix == ".py" else p.name
+        for p in (ROOT / "brdf").iterdir()
+        if not p.name.startswith("_") and (p.suffix == ".py" or (p / "__init__.py").is_file())
+    }
     assert set(brdf._SUBMODULES) == public
     assert brdf.materials.load is not None and "materials" in dir(brdf)
