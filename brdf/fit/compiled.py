@@ -14,8 +14,8 @@ GIL, with what :func:`brdf.fit.fit` does:
   ``n_starts`` best distinct points polished by variable projection (golden section
   on each non-linear parameter, the amplitudes re-solved), raced for 15 iterations,
   the winner refined;
-- the analytic Jacobian (:func:`brdf.models.kernels._geometry_grad`,
-  :func:`brdf.models.kernels._fresnel_grad`), accumulated straight into the normal
+- the analytic Jacobian (:func:`brdf.models.primitives.geometry_term_grad`,
+  :func:`brdf.models.primitives.fresnel_term_grad`), accumulated straight into the normal
   equations: a residual row touches at most four columns (albedo[band], alpha,
   eta[band], k[band]), so a per-band fit costs one pass over the samples per
   iteration whatever the number of bands (the block-sparse structure);
@@ -346,7 +346,7 @@ def plan(layout, loss: str, *, per_decade: int = 4) -> Plan | None:
 
 def weights(loss: str, data) -> tuple[np.ndarray, np.ndarray]:
     """(y, w), (N, L) C-contiguous: the residual is w * (f - y), 0 where masked."""
-    from .losses import _relative_floor
+    from .losses import relative_floor
 
     y = data.values if data.values.ndim == 2 else data.values[:, None]
     m = data.mask if data.mask.ndim == 2 else data.mask[:, None]
@@ -356,7 +356,7 @@ def weights(loss: str, data) -> tuple[np.ndarray, np.ndarray]:
     elif loss == "cosine":
         w = np.broadcast_to(np.maximum(data.wi[:, 2], 0.0)[:, None], y.shape)
     elif loss == "relative":
-        w = 1.0 / np.maximum(np.abs(y), _relative_floor(data))
+        w = 1.0 / np.maximum(np.abs(y), relative_floor(data))
     else:
         w = np.ones(y.shape)
     w = np.where(m, w, 0.0)

@@ -98,7 +98,7 @@ def _as_material(data: Any):
 
 
 def _traits_of_data(fd):
-    from ..materials.traits import Traits
+    from ..traits import Traits
 
     lobes = ("diffuse", "glossy")
     if fd.channels:
@@ -112,7 +112,7 @@ def _traits_of_data(fd):
 
 def _native_traits(traits):
     """The traits of a fitted material with the source's colour (grey, bands or channels)."""
-    from ..materials.traits import Traits
+    from ..traits import Traits
 
     return Traits(colour=traits.colour, channels=traits.channels,
                   colour_space=traits.colour_space, wavelengths=traits.wavelengths,
@@ -394,7 +394,7 @@ class TabulatedFit:
 
 def load_tabulated(g, label: str) -> TabulatedFit:
     """Rebuild a :class:`TabulatedFit` from its fit-file group (``kind`` attribute set)."""
-    from ..materials.traits import Traits
+    from ..traits import Traits
 
     try:
         d = json.loads(g.attrs["json"])

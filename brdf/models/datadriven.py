@@ -90,7 +90,7 @@ class DataDrivenMicrofacet:
 
     def __init__(self, ndf: TabulatedNDF, fresnel_nodes, fresnel, diffuse, *,
                  shadowing: str = "correlated", traits=None, name: str = "datadriven") -> None:
-        from ..materials.traits import Traits
+        from ..traits import Traits
 
         if shadowing not in MODEL_SHADOWING:
             raise BRDFValueError(f"shadowing must be one of {MODEL_SHADOWING}; got "
@@ -298,7 +298,7 @@ def fit_datadriven_arrays(wi, wo, values, retro_theta, retro_values, *, traits=N
                              f"{y.shape[1]}")
     c = y.shape[1]
     if traits is None:
-        from ..materials.traits import Traits
+        from ..traits import Traits
 
         if c != 1:
             raise BRDFValueError(f"traits are needed for {c}-channel data")

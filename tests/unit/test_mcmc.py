@@ -118,8 +118,8 @@ def test_compiled_coordinates_and_prior_equal_the_numpy_ones(noise):
     # one rounding of the sum per addition, over |terms| <= 5 * 8: atol 5 * 4 * 8 eps.
     np.testing.assert_allclose(lp, ref_lp, rtol=0, atol=5 * 4 * 8 * eps)
     assert np.array_equal(np.isneginf(lp), np.isneginf(ref_lp))
-    numpy_path = LogPosterior(lay, fd, pri, fresnel="rg", discrepancy=True)
-    numpy_path._fast = None
+    numpy_path = LogPosterior(lay, fd, pri, fresnel="rg", discrepancy=True, kernel="numpy")
+    assert numpy_path._fast is None
     # the log posterior: the prior above + -chi^2 / 2 over 80 samples x 4 bands; each model
     # value (GGX conductor, ~60 operations, 3 of them transcendental) within 60 x 4 ulp
     # = 5e-14 of the other path's; chi^2 sums 320 squared residuals whose relative change is
@@ -128,6 +128,8 @@ def test_compiled_coordinates_and_prior_equal_the_numpy_ones(noise):
     got, ref = post(s), numpy_path(s)
     assert np.array_equal(np.isfinite(got), np.isfinite(ref))
     np.testing.assert_allclose(got, ref, rtol=1e-11, atol=0)
+    with pytest.raises(BRDFValueError, match="kernel must be one of"):
+        LogPosterior(lay, fd, pri, kernel="gpu")
 
 
 def test_outside_the_prior_is_minus_infinity_without_evaluating():
