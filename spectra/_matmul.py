@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from brdf._jit import njit
+from brdf.jit import njit
 
 __all__ = ["matmul_n3", "MIN_ELEMENTS"]
 

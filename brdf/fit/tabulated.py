@@ -6,7 +6,7 @@
 - a material (an RGL ``.bsdf``, a MERL ``.binary``, a store table, a fit result, any
   object of the material contract): evaluated where the model needs it, the
   retro-reflection f_r(ω, ω) at the NDF nodes (θ <= 89°) and a (θh, θd, φd) grid for the
-  Fresnel and diffuse terms (:mod:`brdf.models.datadriven`), or the (θh, θd, φd) grid of
+  Fresnel and diffuse terms (:mod:`brdf.materials.datadriven`), or the (θh, θd, φd) grid of
   :func:`brdf.store.bivariate.bivariate_from_material`;
 - scattered data (a measurement dataset, a dict, a path to one): the retro-reflection
   samples are the pairs with angle(wi, wo) <= ``retro_tol`` (default 8°: a goniometer's
@@ -201,7 +201,7 @@ def fit_tabulated(spec: Any, data: Any, *, n_samples: int = 4000,
         check = as_fit_data(random_samples(material, n_samples, seed=0))
         traits = _native_traits(material.traits)
         if name == "datadriven":
-            from ..models.datadriven import fit_datadriven_arrays
+            from ..materials.datadriven import fit_datadriven_arrays
 
             wi, wo, y, rt, rv = _material_grid(material)
             opts.pop("retro_tol", None)
@@ -221,7 +221,7 @@ def fit_tabulated(spec: Any, data: Any, *, n_samples: int = 4000,
         check = fd
         traits = _traits_of_data(fd)
         if name == "datadriven":
-            from ..models.datadriven import fit_datadriven_arrays
+            from ..materials.datadriven import fit_datadriven_arrays
 
             tol = float(opts.pop("retro_tol", np.radians(8.0)))
             rt, rv, wi_r, wo_r = _retro_samples(fd, tol)
@@ -406,7 +406,7 @@ def load_tabulated(g, label: str) -> TabulatedFit:
                         wavelengths=tuple(td.get("wavelengths") or ()),
                         lobes=tuple(td.get("lobes") or ("diffuse", "glossy")))
         if kind == "datadriven":
-            from ..models.datadriven import DataDrivenMicrofacet
+            from ..materials.datadriven import DataDrivenMicrofacet
 
             material = DataDrivenMicrofacet.from_arrays(arrays, shadowing=d["shadowing"],
                                                         traits=traits)

@@ -14,7 +14,7 @@ _REGISTRY: dict[str, type[Model]] = {}
 #: models over tables rather than parameters: fitted by ``brdf.fit.tabulated``
 #: (``brdf fit DATA --model datadriven``), not built by :func:`create`
 TABULATED = {
-    "datadriven": "data-driven microfacet model (Dupuy et al. 2015): brdf.models.datadriven",
+    "datadriven": "data-driven microfacet model (Dupuy et al. 2015): brdf.materials.datadriven",
     "bivariate": "bivariate (theta_h, theta_d) table (Romeiro et al. 2008): "
                  "brdf.store.bivariate",
 }

@@ -38,7 +38,7 @@ import numpy as np
 
 from .._checks import as_float_array, describe
 from ..errors import BRDFValueError
-from .ndf_tabulated import TabulatedNDF, default_nodes, ndf_from_retroreflection
+from ..models.ndf_tabulated import TabulatedNDF, default_nodes, ndf_from_retroreflection
 
 __all__ = ["DataDrivenMicrofacet", "fit_datadriven_arrays", "half_diff_angles",
            "MODEL_SHADOWING", "DIFFUSE_FRACTIONS"]
@@ -148,8 +148,8 @@ class DataDrivenMicrofacet:
 
     def eval(self, wi, wo, wavelength=None, x=None, y=None) -> np.ndarray:
         """f_r (sr^-1, no cosine): native channels when ``wavelength`` is None, else (..., L)."""
-        from ..materials.adapters import pairs
-        from ..materials.bands import at_wavelengths
+        from .adapters import pairs
+        from .bands import at_wavelengths
 
         wi, wo, lead = pairs(wi, wo)
         td, s = self.specular_basis(wi, wo)
