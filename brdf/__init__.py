@@ -25,8 +25,8 @@ from ._jit import configure_cache
 configure_cache()  # before any sub-module imports numba: the kernels' on-disk cache
 
 _SUBMODULES = ("atomic", "bench", "checks", "cli", "demo", "errors", "fit", "formats",
-               "geometry", "io", "jit", "materials", "measure", "models", "plots", "render", "store",
-               "timestamps", "traits")
+               "geometry", "io", "jit", "materials", "measure", "models", "plots", "render",
+               "store", "timestamps", "traits")
 
 __all__ = ["__version__"]  # the sub-modules load on first access; `import *` stays light
 
