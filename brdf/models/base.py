@@ -310,6 +310,109 @@ class Model:
 
         return directional_albedo(self, wi, wavelength, n_theta, n_phi)
 
+    # ------------------------------------------------------------- sampling
+    def _sampling_lobes(self, v: dict) -> list | None:
+        """The lobes to sample, ``[(estimate, sample, pdf), ...]``, or None (no sampling).
+
+        ``v`` holds the parameter values as floats or (L,) arrays; ``estimate`` is a
+        float >= 0 (the lobe's albedo estimate, the mixture weight),
+        ``sample(wi, u) -> wo`` and ``pdf(wi, wo) -> (N,)`` work on (N, 3) float64
+        directions and (N, 2) uniforms (see :mod:`brdf.models.sampling`).
+        """
+        return None
+
+    @property
+    def can_sample(self) -> bool:
+        """True when :meth:`sample` and :meth:`pdf` are implemented for this material."""
+        return type(self)._sampling_lobes is not Model._sampling_lobes
+
+    def _mixture(self, wavelength) -> list:
+        from .sampling_mixture import mixture
+
+        return mixture(self, wavelength)
+
+    def pdf(self, wi, wo, wavelength=None) -> np.ndarray:
+        """Solid-angle density (sr^-1) with which :meth:`sample` draws wo given wi.
+
+        Parameters
+        ----------
+        wi, wo : array_like, shape (..., 3)
+            Unit vectors in the local frame; they broadcast.
+        wavelength : array_like, shape (L,), optional
+            nm; give the same as to :meth:`sample` (the lobe probabilities are
+            estimated from the parameters at these wavelengths).
+
+        Returns
+        -------
+        ndarray, shape (...,)
+            0 where wi or wo is at or below the horizon.  Over the upper hemisphere it
+            integrates to the fraction of valid (above-horizon) samples: 1 for diffuse
+            lobes, less for a microfacet or power lobe at grazing incidence.
+
+        Raises
+        ------
+        BRDFTypeError
+            The material has no importance sampling (:attr:`can_sample` is False).
+        """
+        from .sampling_mixture import mixture_pdf
+
+        lobes = self._mixture(wavelength)
+        wi, wo, lead, _ = prepare(wi, wo, np.float64)
+        return mixture_pdf(lobes, wi, wo).reshape(lead)
+
+    def sample(self, wi, u, wavelength=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Importance-sample outgoing directions: ``(wo, pdf, weight)``.
+
+        Parameters
+        ----------
+        wi : array_like, shape (..., 3)
+            Incident unit vectors (towards the light) in the local frame.
+        u : array_like, shape (..., 2)
+            Uniform numbers in [0, 1); broadcast against wi's leading shape.  For a
+            mixture of lobes ``u[..., 0]`` also chooses the lobe (it is rescaled
+            inside the chosen lobe's interval, so stratification carries over).
+        wavelength : array_like, shape (L,), optional
+            nm, passed to :meth:`eval`; required when a parameter is spectral.
+
+        Returns
+        -------
+        wo : ndarray, shape (..., 3)
+            Unit vectors; may be below the horizon (an invalid sample).
+        pdf : ndarray, shape (...,)
+            :meth:`pdf` at (wi, wo), sr^-1; 0 for an invalid sample.
+        weight : ndarray, shape (...,) or (..., L)
+            f_r(wi, wo) cosθo / pdf, per band as :meth:`eval` returns; 0 where pdf is
+            0.  Its mean is a Monte Carlo estimate of :meth:`albedo`.
+
+        Raises
+        ------
+        BRDFTypeError
+            The material has no importance sampling (:attr:`can_sample` is False).
+        BRDFValueError
+            u outside [0, 1), or of a shape that is not (..., 2).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from brdf.models import create
+        >>> m = create("lambert", albedo=0.5) + create("ggx", alpha=0.2)
+        >>> u = np.random.default_rng(1).random((1000, 2))
+        >>> wo, pdf, w = m.sample([0.0, 0.6, 0.8], u)
+        >>> wo.shape, pdf.shape, w.shape
+        ((1000, 3), (1000,), (1000,))
+        """
+        from .sampling_mixture import sample_mixture
+
+        lobes = self._mixture(wavelength)
+        wi, u, lead = _sample_inputs(wi, u)
+        wo, pdf = sample_mixture(lobes, wi, u)
+        f = self.eval(wi, wo, wavelength)
+        ok = pdf > 0
+        scale = np.where(ok, np.maximum(wo[:, 2], 0.0) / np.where(ok, pdf, 1.0), 0.0)
+        weight = f * (scale[:, None] if f.ndim == 2 else scale)
+        return (wo.reshape(lead + (3,)), pdf.reshape(lead),
+                weight.reshape(lead + f.shape[1:]))
+
     # -------------------------------------------------------- serialisation
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able ``{"type": name, **options, **params}``; arrays become lists.
@@ -480,3 +583,26 @@ def _jsonable(v, label):
     if isinstance(v, SampledSpectrum):
         return v.to_dict()
     raise BRDFTypeError(f"parameter {label!r} is a callable and cannot be serialised")
+
+
+def _sample_inputs(wi, u):
+    """(N, 3) float64 wi, (N, 2) u in [0, 1), and the broadcast lead shape."""
+    from .._checks import as_directions
+
+    wi = as_directions(wi, "wi")
+    u = as_float_array(u, "u")
+    if u.ndim < 1 or u.shape[-1] != 2:
+        raise BRDFValueError(f"u must have shape (..., 2) (two uniform numbers per sample); "
+                             f"got shape {u.shape}")
+    bad = (u < 0.0) | (u >= 1.0)
+    if np.any(bad):
+        raise BRDFValueError(f"u must lie in [0, 1); got {u[bad].reshape(-1)[0]!r}")
+    try:
+        lead = np.broadcast_shapes(wi.shape[:-1], u.shape[:-1])
+    except ValueError as exc:
+        raise BRDFValueError(
+            f"wi and u must broadcast together; got shapes {wi.shape} and {u.shape}"
+        ) from exc
+    wi = np.ascontiguousarray(np.broadcast_to(wi, lead + (3,)).reshape(-1, 3), np.float64)
+    u = np.ascontiguousarray(np.broadcast_to(u, lead + (2,)).reshape(-1, 2))
+    return wi, u, lead

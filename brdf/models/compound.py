@@ -111,6 +111,18 @@ class Sum(Model):
             total = f if total is None else total + f
         return total
 
+    @property
+    def can_sample(self) -> bool:
+        """True when every component can sample (the sum samples their mixture)."""
+        return all(c.can_sample for c in self._components)
+
+    def _sampling_lobes(self, v):
+        """The lobes of every component (see :mod:`brdf.models.sampling_mixture`)."""
+        lobes = []
+        for lab, c in zip(self._labels, self._components, strict=True):
+            lobes += c._sampling_lobes({k: v[f"{lab}.{k}"] for k in c.values})
+        return lobes
+
     def to_dict(self) -> dict:
         return {"type": "sum", "components": [c.to_dict() for c in self._components]}
 

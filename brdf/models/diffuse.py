@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import sampling
 from .base import Model, columns
 from .params import Param
 from .registry import register
@@ -12,6 +13,12 @@ __all__ = ["Lambert", "OrenNayar"]
 
 ALBEDO = Param("albedo", 0.5, (0.0, 1.0), "", spectral=True, scale=True,
                doc="diffuse (bi-hemispherical) reflectance")
+
+
+def cosine_lobe(estimate):
+    """A cosine-weighted lobe (estimate, sample, pdf) for ``Model._sampling_lobes``."""
+    return (estimate, lambda wi, u: sampling.cosine_sample(u),
+            lambda wi, wo: sampling.cosine_pdf(wo))
 
 
 @register
@@ -29,6 +36,10 @@ class Lambert(Model):
         if mode == "spectral":
             return np.broadcast_to(np.asarray(a) / np.pi, (wi.shape[0], np.size(a)))
         return np.broadcast_to(np.asarray(a) / np.pi, (wi.shape[0],))
+
+    def _sampling_lobes(self, v):
+        """Cosine-weighted hemisphere sampling (exact for Lambert: weight = albedo)."""
+        return [cosine_lobe(np.mean(v["albedo"]))]
 
     def _derivatives(self, wi, wo, p, mode):
         """(f, {"albedo": df/dalbedo}) (see :mod:`brdf.models.derivatives`)."""
@@ -86,6 +97,10 @@ class OrenNayar(Model):
         a = 1.0 - 0.5 * s2 / (s2 + 0.33)
         b = 0.45 * s2 / (s2 + 0.09)
         return p["albedo"] / np.pi * (a + b * np.maximum(cross, 0.0) / zmax)
+
+    def _sampling_lobes(self, v):
+        """Cosine-weighted hemisphere sampling (the weight varies with the roughness)."""
+        return [cosine_lobe(np.mean(v["albedo"]))]
 
     def _derivatives(self, wi, wo, p, mode):
         """(f, {"albedo", "sigma"}) in closed form (see :mod:`brdf.models.derivatives`)."""

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import sampling
 from ._inputs import check_directions
 from .base import Model
 from .kernels import (
@@ -147,6 +148,31 @@ class Microfacet(Model):
         if out is not None and out.size == n * n_wl:
             return out
         return res[:, 0] if mode == "grey" else res
+
+    def _sampling_lobes(self, v):
+        """Visible-normal sampling of the distribution (see :mod:`brdf.models.sampling`);
+        estimate: the Fresnel reflectance at normal incidence F(1), band mean."""
+        ax, ay = self._alphas()
+        dist = sampling.BECKMANN if self._DIST == BECKMANN else sampling.GGX
+        fresnel = self._options["fresnel"]
+        if fresnel == "conductor":
+            eta, k = np.asarray(v["eta"], float), np.asarray(v["k"], float)
+            f0 = ((eta - 1.0) ** 2 + k * k) / ((eta + 1.0) ** 2 + k * k)
+        elif fresnel == "dielectric":
+            eta = np.asarray(v["eta"], float)
+            f0 = ((eta - 1.0) / (eta + 1.0)) ** 2
+        elif fresnel == "schlick":
+            f0 = np.asarray(v["f0"], float)
+        else:
+            f0 = np.ones(())
+
+        def sample(wi, u):
+            return sampling.vndf_sample(wi, u, ax, ay, dist)
+
+        def pdf(wi, wo):
+            return sampling.vndf_pdf(wi, wo, ax, ay, dist)
+
+        return [(float(np.mean(f0)), sample, pdf)]
 
     def _derivatives(self, wi, wo, p, mode):
         """(f, {name: df/dname}) in float64 (see :mod:`brdf.models.derivatives`)."""

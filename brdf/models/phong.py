@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import sampling
 from ._common import EXPONENT, KD, KS, half_terms, powc
 from .base import Model, columns
+from .diffuse import cosine_lobe
 from .registry import register
 
 __all__ = ["Phong", "BlinnPhong", "blinn_phong_norm"]
@@ -50,6 +52,18 @@ class Phong(Model):
         c = zi * zo - (xi * xo + yi * yo)  # r·wo, symmetric in wi <-> wo
         lobe = (n + 2.0) / (2.0 * np.pi) * powc(c, n)
         return p["kd"] / np.pi + p["ks"] * lobe
+
+    def _sampling_lobes(self, v):
+        """Cosine lobe (kd) and the power lobe (n+1)/(2π) (r·wo)^n about the mirror r (ks)."""
+        n = float(v["exponent"])
+
+        def sample(wi, u):
+            return sampling.power_lobe_sample(_mirror(wi), u, n)
+
+        def pdf(wi, wo):
+            return sampling.power_lobe_pdf(_mirror(wi), wo, n)
+
+        return [cosine_lobe(np.mean(v["kd"])), (np.mean(v["ks"]), sample, pdf)]
 
     def _derivatives(self, wi, wo, p, mode):
         """(f, {"kd", "ks", "exponent"}) in closed form (:mod:`brdf.models.derivatives`)."""
@@ -84,6 +98,24 @@ class BlinnPhong(Model):
         lobe = blinn_phong_norm(n) * powc(cos_h, n)
         return p["kd"] / np.pi + p["ks"] * lobe
 
+    def _sampling_lobes(self, v):
+        """Cosine lobe (kd) and the half-vector lobe p(h) = (n+1)/(2π) cos^n θh (ks),
+        reflected: p(wo) = p(h) / (4 wo·h)."""
+        n = float(v["exponent"])
+        z = np.array([0.0, 0.0, 1.0])
+
+        def sample(wi, u):
+            h = sampling.power_lobe_sample(np.broadcast_to(z, wi.shape), u, n)
+            return sampling.reflect(wi, h)
+
+        def pdf(wi, wo):
+            h = sampling.half_vector(wi, wo)
+            d = np.sum(wo * h, axis=-1)
+            ph = sampling.power_lobe_pdf(np.broadcast_to(z, wi.shape), h, n)
+            return np.where(d > 0, ph / (4.0 * np.where(d > 0, d, 1.0)), 0.0)
+
+        return [cosine_lobe(np.mean(v["kd"])), (np.mean(v["ks"]), sample, pdf)]
+
     def _derivatives(self, wi, wo, p, mode):
         """(f, {"kd", "ks", "exponent"}) in closed form (:mod:`brdf.models.derivatives`)."""
         xi, yi, zi = columns(wi, mode)
@@ -97,6 +129,11 @@ class BlinnPhong(Model):
         lobe = norm * powc(cos_h, n)
         dlobe = lobe * (dlog_norm + _log_pos(cos_h))
         return _amplitudes(p, lobe, dlobe, "exponent")
+
+
+def _mirror(wi):
+    """Mirror direction r = (-x, -y, z) of wi about the normal, (N, 3)."""
+    return wi * np.array([-1.0, -1.0, 1.0])
 
 
 def _log_pos(c):
