@@ -170,24 +170,31 @@ def _beckmann_visible_slopes(cos_t, u):
     u0 = np.clip(u[:, 0], 1e-15, 1.0 - 1e-15)
     u1 = np.clip(u[:, 1], 1e-15, 1.0 - 1e-15)
     target = u0 * (1.0 + top + _INV_SQRT_PI * tan_t * np.exp(-cot_t * cot_t))
+    # initial guess (Jakob's fitted inverse); then bracketed Newton in e on the
+    # samples not yet converged (a bisection step where Newton leaves the bracket)
+    x = np.clip(top - (top + 1.0) * erf(np.sqrt(-np.log(u0))), -1.0, top)
     lo = np.full_like(cos_t, -1.0)
     hi = top.copy()
-    # initial guess (Jakob's fitted inverse); then bracketed Newton in e
-    x = np.clip(top - (top + 1.0) * erf(np.sqrt(-np.log(u0))), -1.0, top)
-    for _ in range(40):
-        s = erfinv(x)
-        val = 1.0 + x + _INV_SQRT_PI * tan_t * np.exp(-s * s) - target
-        lo = np.where(val < 0, x, lo)
-        hi = np.where(val >= 0, x, hi)
-        der = 1.0 - s * tan_t
-        step = np.where(der > 0, val / np.where(der > 0, der, 1.0), np.inf)
-        nxt = x - step
-        bad = ~((nxt > lo) & (nxt < hi))
-        nxt = np.where(bad, 0.5 * (lo + hi), nxt)
-        if np.all(np.abs(nxt - x) <= 1e-15 * (1.0 + np.abs(x))):
-            x = nxt
+    act = np.arange(x.size)
+    for _ in range(60):
+        xa, ta, la, ha = x[act], tan_t[act], lo[act], hi[act]
+        s = erfinv(xa)
+        val = 1.0 + xa + _INV_SQRT_PI * ta * np.exp(-s * s) - target[act]
+        la = np.where(val < 0, xa, la)
+        ha = np.where(val >= 0, xa, ha)
+        der = 1.0 - s * ta
+        pos = der > 0
+        nxt = xa - np.where(pos, val / np.where(pos, der, 1.0), np.inf)
+        nxt = np.where((nxt > la) & (nxt < ha), nxt, 0.5 * (la + ha))
+        # converged: the CDF residual at rounding level, or the bracket closed (a small
+        # Newton step alone is no test: near e = -1 the derivative is huge)
+        done = (np.abs(val) <= 1e-14 * (1.0 + target[act])) | (
+            ha - la <= 1e-15 * (1.0 + np.abs(xa))
+        )
+        x[act], lo[act], hi[act] = np.where(done, xa, nxt), la, ha
+        act = act[~done]
+        if act.size == 0:
             break
-        x = nxt
     return erfinv(x), erfinv(2.0 * u1 - 1.0)
 
 
