@@ -10,10 +10,9 @@ sampler gives p ~ 0 at 10^5-10^6 samples.
 
 The cos θ edges are uniform in s = sqrt(1 - cos θ) (so that bins are about equally
 wide in θ, narrow near the normal where narrow lobes sit); inside a bin the pdf is
-integrated by Gauss-Legendre in (s, φ) with dω = 2 s ds dφ, at ``n_quad`` and
-``2 n_quad`` nodes per dimension: the finer gives the expected counts, the
-difference is reported (``quadrature_error``) so that a test can check the bins
-resolve the pdf.
+integrated by Gauss-Legendre in (s, φ) with dω = 2 s ds dφ; the nodes are doubled
+until the expected counts change by less than 0.1 standard deviation of the counting
+noise (``quadrature_error``), so narrow grazing lobes are resolved too.
 """
 
 from __future__ import annotations
@@ -48,10 +47,10 @@ class Chi2Result:
     observed, expected : ndarray, shape (n_theta, n_phi)
         Counts per bin (before pooling).
     quadrature_error : float
-        max over bins of |E(n_quad) - E(2 n_quad)| / sqrt(max(E, 1)): the change of the
-        expected counts on doubling the quadrature nodes, in units of the counting
-        noise.  The test uses E(2 n_quad); a value above ~0.1 means the bins do not
-        resolve the pdf (raise n_quad or the bin counts).
+        max over bins of |E(q) - E(2q)| / sqrt(max(E, 1)) at the last doubling: the
+        change of the expected counts, in units of the counting noise.  The test uses
+        E(2q); a value above ``max_quadrature_error`` means 64 nodes did not resolve
+        the pdf (raise the bin counts).
     """
 
     p_value: float
@@ -92,20 +91,24 @@ def bin_integrals(pdf, n_theta: int = 40, n_phi: int = 80, n_quad: int = 6) -> n
     hp = 0.5 * np.diff(pe)
     s = (0.5 * (se[:-1] + se[1:]))[:, None] + hs[:, None] * x[None, :]  # (T, q)
     p = (0.5 * (pe[:-1] + pe[1:]))[:, None] + hp[:, None] * x[None, :]  # (P, q)
-    c = 1.0 - s * s
-    sin_t = np.sqrt(np.maximum(0.0, 1.0 - c * c))
-    w = np.stack(
-        np.broadcast_arrays(
-            sin_t[:, None, :, None] * np.cos(p)[None, :, None, :],
-            sin_t[:, None, :, None] * np.sin(p)[None, :, None, :],
-            c[:, None, :, None],
-        ),
-        axis=-1,
-    )  # (T, P, q, q, 3)
-    vals = np.asarray(pdf(w.reshape(-1, 3)), dtype=float).reshape(w.shape[:-1])
-    jac = (2.0 * s)[:, None, :, None]  # dω = 2 s ds dφ
-    weights = (wq[:, None] * wq[None, :])[None, None]
-    return np.sum(vals * jac * weights, axis=(2, 3)) * (hs[:, None] * hp[None, :])
+    cp, sp = np.cos(p), np.sin(p)
+    weights = wq[:, None] * wq[None, :]
+    out = np.empty((n_theta, n_phi))
+    for i in range(n_theta):  # one row of bins at a time bounds the memory
+        c = 1.0 - s[i] * s[i]  # (q,)
+        sin_t = np.sqrt(np.maximum(0.0, 1.0 - c * c))
+        w = np.stack(
+            np.broadcast_arrays(
+                sin_t[None, :, None] * cp[:, None, :],
+                sin_t[None, :, None] * sp[:, None, :],
+                c[None, :, None],
+            ),
+            axis=-1,
+        )  # (P, q, q, 3)
+        vals = np.asarray(pdf(w.reshape(-1, 3)), dtype=float).reshape(w.shape[:-1])
+        jac = (2.0 * s[i])[None, :, None]  # dω = 2 s ds dφ
+        out[i] = np.sum(vals * jac * weights[None], axis=(1, 2)) * (hs[i] * hp)
+    return out
 
 
 def _histogram(wo, n_theta, n_phi):
@@ -129,6 +132,7 @@ def chi2_test(
     n_phi: int = 80,
     n_quad: int = 6,
     min_expected: float = 5.0,
+    max_quadrature_error: float = 0.1,
 ) -> Chi2Result:
     """Chi-square test of ``sample`` against ``pdf`` over the upper hemisphere.
 
@@ -144,9 +148,12 @@ def chi2_test(
         Number of samples drawn.
     seed : int or numpy.random.Generator
     n_theta, n_phi, n_quad, min_expected
-        Binning (see :func:`bin_integrals`; the expected counts use 2 ``n_quad``
-        nodes) and the pooling threshold (bins expecting fewer samples are merged
-        into one).
+        Binning (see :func:`bin_integrals`) and the pooling threshold (bins expecting
+        fewer samples are merged into one).
+    max_quadrature_error : float
+        The nodes per bin and dimension are doubled from ``n_quad`` (up to 64) until
+        doubling changes no expected count by more than this many standard
+        deviations of the counting noise (reported as ``quadrature_error``).
 
     Returns
     -------
@@ -160,9 +167,14 @@ def chi2_test(
     wo = as_float_array(sample(u), "sample(u)", finite=False).reshape(-1, 3)
     obs, valid = _histogram(wo, n_theta, n_phi)
     coarse = bin_integrals(pdf, n_theta, n_phi, n_quad) * n_samples
-    integ = bin_integrals(pdf, n_theta, n_phi, 2 * n_quad)
-    exp = integ * n_samples
-    qerr = float(np.max(np.abs(coarse - exp) / np.sqrt(np.maximum(exp, 1.0))))
+    while True:
+        n_quad *= 2
+        integ = bin_integrals(pdf, n_theta, n_phi, n_quad)
+        exp = integ * n_samples
+        qerr = float(np.max(np.abs(coarse - exp) / np.sqrt(np.maximum(exp, 1.0))))
+        if qerr <= max_quadrature_error or n_quad >= 64:
+            break
+        coarse = exp
     o, e = obs.ravel(), exp.ravel()
     if np.any((e <= 0) & (o > 0)):
         stat, dof, pv = np.inf, 1, 0.0
