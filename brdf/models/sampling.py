@@ -164,7 +164,7 @@ def _beckmann_visible_slopes(cos_t, u):
     e in (-1, erf(cotθ)), slope = erfinv(e); y = erfinv(2 u1 - 1).
     """
     sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t * cos_t))
-    tan_t = sin_t / np.maximum(cos_t, _TINY)
+    tan_t = sin_t / np.maximum(cos_t, 1e-100)  # products with it stay finite
     cot_t = cos_t / np.maximum(sin_t, 1e-100)  # cot² stays finite
     top = erf(cot_t)
     u0 = np.clip(u[:, 0], 1e-15, 1.0 - 1e-15)
@@ -172,9 +172,12 @@ def _beckmann_visible_slopes(cos_t, u):
     target = u0 * (1.0 + top + _INV_SQRT_PI * tan_t * np.exp(-cot_t * cot_t))
     # initial guess (Jakob's fitted inverse); then bracketed Newton in e on the
     # samples not yet converged (a bisection step where Newton leaves the bracket)
-    x = np.clip(top - (top + 1.0) * erf(np.sqrt(-np.log(u0))), -1.0, top)
-    lo = np.full_like(cos_t, -1.0)
-    hi = top.copy()
+    # e stays inside the open interval (-1, erf(cotθ)): erfinv is finite there
+    e_lo = np.nextafter(-1.0, 0.0)
+    e_hi = np.maximum(np.nextafter(top, -1.0), e_lo)
+    x = np.clip(top - (top + 1.0) * erf(np.sqrt(-np.log(u0))), e_lo, e_hi)
+    lo = np.full_like(cos_t, e_lo)
+    hi = e_hi.copy()
     act = np.arange(x.size)
     for _ in range(60):
         xa, ta, la, ha = x[act], tan_t[act], lo[act], hi[act]
@@ -186,6 +189,7 @@ def _beckmann_visible_slopes(cos_t, u):
         pos = der > 0
         nxt = xa - np.where(pos, val / np.where(pos, der, 1.0), np.inf)
         nxt = np.where((nxt > la) & (nxt < ha), nxt, 0.5 * (la + ha))
+        nxt = np.clip(nxt, e_lo, e_hi[act])
         # converged: the CDF residual at rounding level, or the bracket closed (a small
         # Newton step alone is no test: near e = -1 the derivative is huge)
         done = (np.abs(val) <= 1e-14 * (1.0 + target[act])) | (

@@ -74,7 +74,9 @@ def sample_mixture(lobes, wi, u) -> tuple[np.ndarray, np.ndarray]:
     cdf = np.cumsum(probs)
     cdf[-1] = 1.0
     k = np.minimum(np.searchsorted(cdf, u[:, 0], side="right"), len(lobes) - 1)
+    k[wi[:, 2] <= 0] = -1  # wi at or below the horizon: no lobe is sampled
     wo = np.empty_like(wi)
+    wo[k < 0] = (0.0, 0.0, -1.0)
     lo = np.concatenate([[0.0], cdf[:-1]])
     for j, (p, sample, _) in enumerate(lobes):
         sel = np.flatnonzero(k == j)
@@ -85,6 +87,4 @@ def sample_mixture(lobes, wi, u) -> tuple[np.ndarray, np.ndarray]:
         wo[sel] = sample(wi[sel], uj)
     bad = ~np.all(np.isfinite(wo), axis=-1)
     wo[bad] = (0.0, 0.0, -1.0)  # an invalid sample, never expected; weight 0
-    below = wi[:, 2] <= 0
-    wo[below] = (0.0, 0.0, -1.0)
     return wo, mixture_pdf(lobes, wi, wo)

@@ -229,3 +229,31 @@ def test_chi2_fails_on_a_slightly_wrong_roughness():
         seed=7,
     )
     assert r.p_value < 1e-6
+
+
+@pytest.mark.parametrize(
+    "m",
+    [
+        create("ggx", alpha=1e-4),
+        create("beckmann", alpha=1e-4),
+        create("ggx", alpha=1.0),
+        create("beckmann", alpha_x=1.0, alpha_y=1e-4),
+        create("phong", exponent=1e6),
+        create("blinn_phong", exponent=1e6),
+        create("lambert") + create("beckmann", alpha=0.5),
+    ],
+    ids=repr,
+)
+@pytest.mark.parametrize(
+    "wi", [[0, 0, 1.0], [np.sqrt(1 - 1e-16), 0, 1e-8], [0.6, 0, -0.8], [0, 1.0, 0.0]]
+)
+def test_edges_are_finite_and_below_the_horizon_gives_weight_zero(m, wi, rng):
+    """Extreme roughness/exponents, wi on the normal, cos θi = 1e-8, wi below; u at 0 and
+    just under 1 (RuntimeWarnings from brdf are errors in this suite)."""
+    u = rng.random((500, 2))
+    u[0], u[1] = 0.0, np.nextafter(1.0, 0.0)
+    wo, pdf, w = m.sample(wi, u)
+    assert np.all(np.isfinite(wo)) and np.all(np.isfinite(pdf)) and np.all(np.isfinite(w))
+    assert np.all(w >= 0) and np.all(pdf >= 0)
+    if wi[2] <= 0:
+        assert np.all(w == 0) and np.all(pdf == 0)
