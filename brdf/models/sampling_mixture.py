@@ -40,7 +40,9 @@ def values_for_weights(model, wavelength) -> dict:
             try:
                 out[par.name] = resolve(par, v, wl, model._label(par.name))
             except BRDFValueError as exc:
-                raise BRDFValueError(f"{exc} (and to sample or pdf)") from exc
+                raise BRDFValueError(
+                    f"{exc}, sample and pdf (the lobe probabilities are estimated from it)"
+                ) from exc
     return out
 
 

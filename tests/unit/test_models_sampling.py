@@ -257,3 +257,10 @@ def test_edges_are_finite_and_below_the_horizon_gives_weight_zero(m, wi, rng):
     assert np.all(w >= 0) and np.all(pdf >= 0)
     if wi[2] <= 0:
         assert np.all(w == 0) and np.all(pdf == 0)
+
+
+def test_a_sampled_spectrum_parameter_needs_wavelength_for_pdf():
+    m = create("lambert", albedo={"wavelengths": [400.0, 700.0], "values": [0.2, 0.5]})
+    with pytest.raises(BRDFValueError, match="sample and pdf"):
+        m.pdf([0, 0, 1.0], [0, 0, 1.0])
+    assert float(m.pdf([0, 0, 1.0], [0, 0, 1.0], wavelength=[500.0])) == pytest.approx(1 / np.pi)
