@@ -14,19 +14,20 @@ from __future__ import annotations
 import argparse
 import json
 
+from ..fit.verdict import verdict_text
 from ._output import add_json_flag, add_quiet_flag, emit, to_jsonable
 
 HELP = "fit analytic models to a measured BRDF; report error against run time"
 #: value ranges, output and input files checked by brdf.cli._args before run
 LIMITS = {"samples": (1, None), "block": (1, 2**31 - 1), "workers": (1, 4096),
-          "mcmc_steps": (1, None), "timeout": (1e-3, 1e6)}
+          "mcmc_steps": (1, None), "timeout": (1e-3, 1e6), "max_seconds": (1e-3, 1e6)}
 OUTPUTS = ("output", "plot")
 INPUTS = ("data",)
 
 _JSON_KEYS = ("model", "params", "stderr", "metrics", "fit_seconds", "eval_ns_per_sample",
               "converged", "fit_status", "message", "loss", "aic", "bic", "rmse", "rel_error",
               "n_params", "n_evaluations", "fixed", "model_dict", "fresnel", "channels",
-              "colour_space")
+              "colour_space", "verdict")
 
 
 _DIFFUSE = ("lambert", "oren_nayar")
@@ -64,7 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                             "(its model seeds the fit); a microfacet lobe beside a diffuse "
                             "one is a dielectric coat, alone a conductor (repeatable); "
                             "datadriven or bivariate: a tabulated model (Dupuy 2015 / "
-                            "Romeiro 2008, brdf.fit.tabulated), alone")
+                            "Romeiro 2008, brdf.fit.tabulated), alone; auto: the ladder of "
+                            "brdf.fit.ladder, ranked by the dE00 of its renders")
     which.add_argument("--all", action="store_true",
                        help="fit every model of brdf.models.available() and lambert + each "
                             "glossy one")
@@ -88,6 +90,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the material (uniform, theta <= 80 deg, seed 0; default 4000)")
     parser.add_argument("-o", "--output", metavar="RESULT",
                         help="store the result(s) in this HDF5 file (one group per model)")
+    parser.add_argument("--verdict-light", default="FL11", metavar="LIGHT",
+                        help="the second light of the colour verdict (dE00 of renders of the "
+                             "fit vs the measured material, beside D65; any spectra light: "
+                             "FL11 (default), LED-B3, A, ...)")
+    parser.add_argument("--max-seconds", type=float, default=None, metavar="S",
+                        help="--model auto: wall-time budget of the whole ladder; models not "
+                             "begun when it is spent are listed as skipped")
     parser.add_argument("--plot", metavar="PNG", help="error vs run time plot (PNG)")
     parser.add_argument("--report", action="store_true", help="print the full report() text")
     add_json_flag(parser)
@@ -122,6 +131,28 @@ def _data(args: argparse.Namespace):
                        nan_policy=args.nan_policy)
 
 
+def _verdicts(args: argparse.Namespace, results) -> None:
+    """Each result's verdict in colour (brdf.fit.verdict), against DATA rendered once."""
+    from ..fit.verdict import reference_of, verdict
+
+    if not results:
+        return
+    ref = reference_of(args.data, light=args.verdict_light)
+    for r in results:
+        r.verdict = verdict(r, ref)
+
+
+def _status(r) -> str:
+    """``converged``, ``converged, but renders dE00 X from the data`` or NOT CONVERGED (...)."""
+    if not r.converged:
+        return f"NOT CONVERGED ({r.fit_status})"
+    v = r.verdict or {}
+    if v.get("available") and not v["looks_like_data"]:
+        return (f"converged, but renders dE00 {v['lights']['D65']['median']:.2f} from the "
+                f"data (D65 median > {v['threshold']:g})")
+    return "converged"
+
+
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "per_texel", False):  # parameter maps of a spatially varying dataset
         from ._texels import run as _texel_run
@@ -138,6 +169,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         from ..fit.tabulated import is_tabulated
 
+        if args.model == ["auto"]:
+            return _run_auto(args)
         if len(args.model) == 1 and is_tabulated(args.model[0]):
             return _run_tabulated(args)
         names = [_model_arg(m) for m in args.model]
@@ -156,6 +189,7 @@ def run(args: argparse.Namespace) -> int:
             comp.plot(args.plot)
     else:
         results, failed, comp = [fitmod.fit(names[0], _data(args), **options)], [], None
+    _verdicts(args, results)
     if args.output:
         for r in results:
             r.save(args.output)
@@ -185,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
                    f"{r.metrics['rel_error_mean']:.3g}, BIC {r.bic:.6g}, "
                    f"fit {r.fit_seconds:.3f} s, "
                    f"eval {r.eval_ns_per_sample:.1f} ns/sample, "
-                   f"{'converged' if r.converged else 'NOT CONVERGED (' + r.fit_status + ')'}"
+                   f"{_status(r)}; {verdict_text(r.verdict)}"
                    + (f"; stored in {args.output}" if args.output else ""))
         emit(args, summary, payload_items[0])
     ok = all(r.converged for r in results) and not failed
@@ -198,6 +232,7 @@ def _run_tabulated(args: argparse.Namespace) -> int:
 
     r = fit_tabulated(args.model[0], args.data, n_samples=args.samples,
                       nan_policy=args.nan_policy)
+    _verdicts(args, [r])
     if args.output:
         r.save(args.output)
     if args.report and not args.json:
@@ -206,7 +241,27 @@ def _run_tabulated(args: argparse.Namespace) -> int:
     bands = f" ({len(r.channels)} channels)" if r.channels else ""
     summary = (f"{r.model_name}{bands}: rmse {r.rmse:.4g} sr^-1, rel. error "
                f"{r.metrics['rel_error_mean']:.3g}, {r.size_bytes} bytes, "
-               f"fit {r.fit_seconds:.3f} s, eval {r.eval_ns_per_sample:.1f} ns/sample"
+               f"fit {r.fit_seconds:.3f} s, eval {r.eval_ns_per_sample:.1f} ns/sample; "
+               f"{verdict_text(r.verdict)}"
                + (f"; stored in {args.output}" if args.output else ""))
     emit(args, summary, {k: d.get(k) for k in _JSON_KEYS + ("size_bytes", "info")})
     return 0
+
+
+def _run_auto(args: argparse.Namespace) -> int:
+    """``--model auto``: the ladder of brdf.fit.ladder, ranked by dE00; every fit saved."""
+    from ..fit.ladder import run_ladder, save_ladder
+
+    ladder = run_ladder(args.data, light=args.verdict_light, max_seconds=args.max_seconds,
+                        n_samples=args.samples, nan_policy=args.nan_policy,
+                        progress=not args.quiet and not args.json)
+    if args.output and ladder.results:
+        save_ladder(ladder, args.output)
+    if args.report and not args.json:
+        for r in ladder.results.values():
+            print(r.report())
+    text = ladder.table() + (f"\nall fits stored in {args.output} (the chosen one is the "
+                             f"file's default: {args.output}#{ladder.chosen})"
+                             if args.output and ladder.chosen else "")
+    emit(args, text, ladder.to_dict())
+    return 0 if ladder.chosen is not None else 3

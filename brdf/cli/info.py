@@ -73,21 +73,26 @@ def _fits(path: str) -> tuple[str, dict]:
 
     from ..fit.result import load_result
 
+    from ..fit.verdict import verdict_text
+
     with h5py.File(path, "r") as f:
         names = sorted(f.get("fits", {}))
+        chosen = f["fits"].attrs.get("chosen") if "fits" in f else None
     rows = []
     for n in names:
         r = load_result(path, n)
         rows.append({"name": n, "model": r.model_name, "fresnel": r.fresnel,
                      "channels": list(r.channels), "bands": None if r.wavelengths is None
                      or r.channels else int(r.wavelengths.size), "rmse": r.rmse,
-                     "converged": r.converged, "material": r.traits.to_dict()})
+                     "converged": r.converged, "material": r.traits.to_dict(),
+                     "verdict": r.verdict, "chosen": n == chosen})
     def kind(r):
         return "RGB" if r["channels"] else f"{r['bands']} bands" if r["bands"] else "grey"
 
     text = f"fit results: {len(rows)} fit(s): " + "; ".join(
-        f"{r['name']} ({kind(r)}, rmse {r['rmse']:.4g}, "
-        f"{'converged' if r['converged'] else 'NOT CONVERGED'})" for r in rows)
+        f"{r['name']}{' [chosen]' if r['chosen'] else ''} ({kind(r)}, rmse {r['rmse']:.4g}, "
+        f"{'converged' if r['converged'] else 'NOT CONVERGED'}"
+        f"{', ' + verdict_text(r['verdict']) if r['verdict'] else ''})" for r in rows)
     return text, {"fits": rows}
 
 

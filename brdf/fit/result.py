@@ -75,6 +75,8 @@ class FitResult:
     #: "converged", or the failed checks of brdf.fit.diagnose joined by ","
     fit_status: str = "converged"
     diagnosis: dict = field(default_factory=dict)
+    #: dE00 of renders of the fit vs the measured material (brdf.fit.verdict.verdict)
+    verdict: dict = field(default_factory=dict)
     data_path: Path | None = None
     data_provenance: dict = field(default_factory=dict)
     options: dict = field(default_factory=dict)
@@ -226,6 +228,7 @@ class FitResult:
             "at_bounds": self.at_bounds,
             "init": self.init,
             "options": self.options,
+            "verdict": self.verdict,
             "data": {"path": self.data_path, "source": self.data_provenance.get("source")},
         })
 
@@ -270,6 +273,10 @@ class FitResult:
                      f"rmse cosine {m['rmse_cosine']:.3g}"
                      + (f", chi2/value {m['chi2_per_value']:.4g}" if "chi2" in m else ""))
         lines.append(f"  AIC {self.aic:.6g}, BIC {self.bic:.6g}")
+        if self.verdict:
+            from .verdict import verdict_text
+
+            lines.append(f"  renders vs the data: {verdict_text(self.verdict)}")
         lines.append(f"  fit {self.fit_seconds:.3f} s, {self.n_evaluations} model evaluations "
                      f"({self.nfev} residual, {self.njev} Jacobian); eval "
                      f"{self.eval_ns_per_sample:.1f} ns/sample "
@@ -351,7 +358,9 @@ def load_result(path: str | Path, name: str | None = None):
     path : str or Path
         A file written by :meth:`FitResult.save`.
     name : str, optional
-        The group; default the only one (an error when there are several).
+        The group; default the only one, or the one the ``fits`` group's ``chosen``
+        attribute names (``brdf fit --model auto``); an error when there are several
+        and none is chosen.
 
     Returns
     -------
@@ -368,6 +377,9 @@ def load_result(path: str | Path, name: str | None = None):
     with _hdf5.open_untrusted(path, "fit") as f:
         fits = f.get("fits")
         names = sorted(fits) if fits is not None else []
+        chosen = fits.attrs.get("chosen") if fits is not None else None
+        if name is None and isinstance(chosen, str) and chosen in names:
+            name = chosen  # the fit `brdf fit --model auto` chose (brdf.fit.ladder)
         if name is None:
             if len(names) != 1:
                 raise BRDFKeyError(f"{str(path)!r} holds fits {names}; choose one (name=..., "
@@ -447,6 +459,7 @@ def _from_dict(d: dict, theta, cov, corr, wl, path: Path) -> FitResult:
         fit_status=str(d.get("fit_status") or ("converged" if d.get("converged")
                                                else "not converged")),
         diagnosis=d.get("diagnosis") or {},
+        verdict=d.get("verdict") or {},
     )
 
 

@@ -301,6 +301,8 @@ class TabulatedFit:
         self.n_samples = int(n_samples)
         self.n_values = int(n_values)
         self.data_path = Path(data_path) if data_path else None
+        #: dE00 of renders of the fit vs the measured material (brdf.fit.verdict.verdict)
+        self.verdict: dict = {}
         t = material.traits
         self.channels = tuple(t.channels)
         self.colour_space = t.colour_space
@@ -358,7 +360,7 @@ class TabulatedFit:
             "info": self.info, "options": self.options, "n_samples": self.n_samples,
             "n_values": self.n_values,
             "shadowing": getattr(self.material, "shadowing", None),
-            "data": {"path": self.data_path},
+            "data": {"path": self.data_path}, "verdict": self.verdict,
         })
 
     def report(self) -> str:
@@ -432,7 +434,7 @@ def load_tabulated(g, label: str) -> TabulatedFit:
         raise BRDFFormatError(f"file {label}: tabulated fit is incomplete or corrupt "
                               f"({type(exc).__name__}: {str(exc)[:80]})") from None
     nan = float("nan")
-    return TabulatedFit(kind=kind, material=material, options=d.get("options") or {},
+    r = TabulatedFit(kind=kind, material=material, options=d.get("options") or {},
                         info=d.get("info") or {},
                         metrics={k: (nan if v is None else v)
                                  for k, v in (d.get("metrics") or {}).items()},
@@ -440,3 +442,5 @@ def load_tabulated(g, label: str) -> TabulatedFit:
                         eval_seconds=(d.get("eval_ns_per_sample") or nan) * 1e-9,
                         n_samples=d.get("n_samples") or 0, n_values=d.get("n_values") or 0,
                         data_path=(d.get("data") or {}).get("path"))
+    r.verdict = d.get("verdict") or {}
+    return r
