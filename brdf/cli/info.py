@@ -72,7 +72,6 @@ def _fits(path: str) -> tuple[str, dict]:
     import h5py
 
     from ..fit.result import load_result
-
     from ..fit.verdict import verdict_text
 
     with h5py.File(path, "r") as f:

@@ -11,7 +11,7 @@ verdict: the ladder then ranks by BIC and says so.
 The ladder runs cheap models first (the single lobe with each Fresnel family, the tables)
 and the two-lobe fit last, so that a ``max_seconds`` budget cuts the slowest rung; a fit
 that has begun is not interrupted, the models not begun when the budget is spent are
-listed as skipped.
+listed as skipped (the first rung always runs).
 """
 
 from __future__ import annotations
@@ -144,7 +144,7 @@ def run_ladder(data: Any, *, models=LADDER, light: str = DEFAULT_LIGHT,
         Pixels along each side of the verdict renders.
     max_seconds : float, optional
         Wall-time budget of the whole ladder (s); rungs not begun once it is spent are
-        skipped.  None: no budget.
+        skipped (the first always runs).  None: no budget.
     n_samples : int
         Random pairs drawn from a material source (as ``brdf fit --samples``).
     threshold : float
@@ -170,7 +170,8 @@ def run_ladder(data: Any, *, models=LADDER, light: str = DEFAULT_LIGHT,
                  verdict_reason=ref if isinstance(ref, str) else None)
     fd = None
     for name, spec in models:
-        if max_seconds is not None and time.perf_counter() - t0 >= max_seconds:
+        spent = max_seconds is not None and time.perf_counter() - t0 >= max_seconds
+        if spent and out.rows:  # the first rung always runs: a budget leaves a fit
             out.skipped.append(name)
             continue
         try:
