@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..fit.verdict import verdict_text
 from ._output import add_json_flag, add_quiet_flag, emit, to_jsonable
 
 HELP = "fit analytic models to a measured BRDF; report error against run time"
@@ -159,6 +158,7 @@ def run(args: argparse.Namespace) -> int:
 
         return _texel_run(args)
     from .. import fit as fitmod
+    from ..fit.verdict import verdict_text
 
     if args.all:
         from .. import models
@@ -229,6 +229,7 @@ def run(args: argparse.Namespace) -> int:
 def _run_tabulated(args: argparse.Namespace) -> int:
     """``--model datadriven`` / ``--model bivariate``: a tabulated model (brdf.fit.tabulated)."""
     from ..fit.tabulated import fit_tabulated
+    from ..fit.verdict import verdict_text
 
     r = fit_tabulated(args.model[0], args.data, n_samples=args.samples,
                       nan_policy=args.nan_policy)
