@@ -87,14 +87,14 @@ def test_dataset_has_no_verdict(tmp_path, capsys):
 def test_converged_but_far_says_so(tmp_path, capsys):
     path = _table_file(tmp_path)
     out = tmp_path / "fit.h5"
-    # a lone conductor lobe has no diffuse body: it cannot look like lambert + ggx
-    main(["fit", str(path), "--model", "ggx", "--samples", "1500", "-o", str(out), "-q"])
+    # a coat of index 3 (F0 0.25, the truth's 0.04) converges on the rest, and looks wrong
+    assert main(["fit", str(path), "--model", "lambert+ggx", "--fix", "ggx.eta=3.0",
+                 "--samples", "1500", "-o", str(out), "-q"]) == 0
     text = capsys.readouterr().out
     r = load_result(out)
     med = r.verdict["lights"]["D65"]["median"]
-    assert med > 2.0 and not r.verdict["looks_like_data"]
-    if r.converged:
-        assert f"converged, but renders dE00 {med:.2f} from the data" in text
+    assert r.converged and med > 2.0 and not r.verdict["looks_like_data"]
+    assert f"converged, but renders dE00 {med:.2f} from the data" in text
     assert main(["info", str(out)]) == 0
     assert "dE00 D65" in capsys.readouterr().out
 
@@ -107,14 +107,15 @@ def test_auto_on_a_table_picks_and_saves_every_fit(tmp_path, capsys):
     text = capsys.readouterr().out
     assert rc == 0
     assert "dE00 D65 med/p95" in text and "dE00 FL11 med/p95" in text
-    lad = load_result(out)  # the file's default: the chosen fit
-    assert f"* {lad.model_name}" in text or "* " in text
     import h5py
 
     with h5py.File(out, "r") as f:
         names = sorted(f["fits"])
         chosen = f["fits"].attrs["chosen"]
     assert "lambert+ggx" in names and "bivariate" in names and chosen in names
+    assert f"* {chosen} " in text  # the table marks it
+    default = load_result(out)  # the file's default: the chosen fit
+    assert default.to_dict()["verdict"] == load_result(out, chosen).to_dict()["verdict"]
     # the truth is in the ladder: the chosen fit renders like the table
     back = load_result(out, chosen)
     assert back.verdict["lights"]["D65"]["median"] <= 1.0
