@@ -14,10 +14,27 @@
 
 8-bit out-of-gamut rule
 -----------------------
-spectra's rule (``spectra.rgb_to_8bit``, rule "clip"): after exposure, tone
-mapping and the sRGB curve, each component is clipped to [0, 1] on its own
-(negative, out-of-gamut parts are lost, highlights saturate), then rounded.
-Float outputs (EXR) keep negative values untouched.
+Display values must lie in [0, 1]; a spectral render does not (a narrow-band
+light gives negative linear Rec.709 components, a highlight gives components
+above 1).  :func:`map_to_gamut` (``gamut="hue"``, the default) brings every
+pixel inside while keeping its hue:
+
+1. a pixel with a negative component has its chroma reduced at constant
+   lightness and hue in Oklab (Ottosson 2020, "A perceptual color space for
+   image processing"), i.e. it moves along the constant-hue line towards the
+   grey of the same Oklab lightness, just far enough (bisection, 40 steps)
+   that its smallest component reaches 0 -- the "preserve lightness, project
+   towards grey" clip of Ottosson 2021 ("sRGB gamut clipping") and the
+   chroma reduction of CSS Color 4 section 13; a pixel with Oklab L <= 0 is
+   black;
+2. a pixel whose largest component exceeds 1 is divided by that component
+   (Oklab hue is invariant under scaling, so hue is kept exactly).
+
+Pixels already in [0, 1] are left untouched.  ``gamut="clip"`` keeps the old
+rule (each component clipped to [0, 1] on its own, which turns a blue LED
+magenta).  Then the sRGB curve and ``round(255 x)`` (spectra's
+``rgb_to_8bit``).  Float outputs (EXR) keep linear values, negative ones
+included: the mapping is for 8-bit display only.
 """
 
 from __future__ import annotations
@@ -38,6 +55,8 @@ __all__ = [
     "read_exr",
     "write_png",
     "to_display",
+    "map_to_gamut",
+    "GAMUTS",
     "write_spectral_exr",
     "read_spectral_exr",
     "spectral_channel_name",
@@ -45,6 +64,21 @@ __all__ = [
 ]
 
 TONEMAPS = ("clip", "reinhard")
+GAMUTS = ("hue", "clip")
+# Linear sRGB (Rec.709, D65) <-> Oklab, Ottosson 2020 (the published matrices).
+_RGB_TO_LMS = np.array([
+    [0.4122214708, 0.5363325363, 0.0514459929],
+    [0.2119034982, 0.6806995451, 0.1073969566],
+    [0.0883024619, 0.2817188376, 0.6299787005],
+])
+_LMS_TO_LAB = np.array([
+    [0.2104542553, 0.7936177850, -0.0040720468],
+    [1.9779984951, -2.4285922050, 0.4505937099],
+    [0.0259040371, 0.7827717662, -0.8086757660],
+])
+_LMS_TO_RGB = np.linalg.inv(_RGB_TO_LMS)
+_LAB_TO_LMS = np.linalg.inv(_LMS_TO_LAB)
+_BISECTION_STEPS = 40
 _REC709_Y = np.array([0.2126, 0.7152, 0.0722])
 _CHANNEL = re.compile(r"^S0\.(\d+(?:,\d*)?)nm$")
 
@@ -175,12 +209,84 @@ def _clear_error(obj) -> None:
         pass
 
 
-def to_display(image, *, exposure: float = 0.0, tonemap: str = "clip") -> np.ndarray:
+def _rgb_to_oklab(rgb: np.ndarray) -> np.ndarray:
+    # cbrt is odd-symmetric, so negative LMS (far outside the gamut) stay finite.
+    return np.cbrt(rgb @ _RGB_TO_LMS.T) @ _LMS_TO_LAB.T
+
+
+def _oklab_to_rgb(lab: np.ndarray) -> np.ndarray:
+    return ((lab @ _LAB_TO_LMS.T) ** 3) @ _LMS_TO_RGB.T
+
+
+def map_to_gamut(image, *, gamut: str = "hue") -> np.ndarray:
+    """Bring linear Rec.709 RGB into [0, 1] for display, keeping hue.
+
+    See the module docstring ("8-bit out-of-gamut rule") for the method:
+    chroma reduction at constant Oklab lightness and hue until no component
+    is negative, then division by the largest component where it exceeds 1.
+
+    Parameters
+    ----------
+    image : array_like, shape (..., 3)
+        Linear Rec.709 (sRGB primaries) values, any range, finite.
+    gamut : {"hue", "clip"}
+        "hue" (default) as above; "clip" clips each component to [0, 1].
+
+    Returns
+    -------
+    numpy.ndarray, float64, same shape, every component in [0, 1]
+        Pixels already inside [0, 1] are returned unchanged.
+
+    Raises
+    ------
+    BRDFValueError
+        Unknown ``gamut``, wrong shape or non-finite values.
+    """
+    if gamut not in GAMUTS:
+        raise BRDFValueError(f"gamut must be one of {GAMUTS}; got {gamut!r}")
+    rgb = as_float_array(image, "image")
+    if rgb.ndim < 1 or rgb.shape[-1] != 3:
+        raise BRDFValueError(f"image must have shape (..., 3); got {rgb.shape}")
+    if not np.all(np.isfinite(rgb)):
+        raise BRDFValueError("image must be finite; got NaN or Inf values")
+    if gamut == "clip":
+        return np.clip(rgb, 0.0, 1.0)
+    out = np.array(rgb, dtype=np.float64, copy=True)
+    neg = np.any(out < 0.0, axis=-1)
+    if np.any(neg):
+        lab = _rgb_to_oklab(out[neg])
+        lightness = lab[:, :1]
+        dark = lightness[:, 0] <= 0.0
+        # Bisection on the chroma factor s in [0, 1]: s = 0 (the grey of the same
+        # lightness) is inside, s = 1 (the pixel) is not; keep the inside bound.
+        lo = np.zeros(len(lab))
+        hi = np.ones(len(lab))
+        for _ in range(_BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            trial = np.concatenate([lightness, lab[:, 1:] * mid[:, None]], axis=1)
+            inside = np.all(_oklab_to_rgb(trial) >= 0.0, axis=-1)
+            lo = np.where(inside, mid, lo)
+            hi = np.where(inside, hi, mid)
+        mapped = _oklab_to_rgb(np.concatenate([lightness, lab[:, 1:] * lo[:, None]], axis=1))
+        # The grey itself may carry ~1e-16 rounding below 0.
+        mapped = np.maximum(mapped, 0.0)
+        mapped[dark] = 0.0
+        out[neg] = mapped
+    peak = out.max(axis=-1)
+    bright = peak > 1.0
+    if np.any(bright):
+        out[bright] = out[bright] / peak[bright][:, None]
+    return out
+
+
+def to_display(image, *, exposure: float = 0.0, tonemap: str = "clip",
+               gamut: str = "hue") -> np.ndarray:
     """Linear RGB -> sRGB-encoded 8-bit (H, W, 3) uint8.
 
     Exposure in stops; ``tonemap`` "clip" (none) or "reinhard" (on luminance,
-    x / (1 + x), hue kept); the sRGB curve (IEC 61966-2-1, colour-science) on
-    the non-negative part; then spectra's 8-bit rule (clip per component).
+    x / (1 + x), hue kept); the hue-keeping gamut mapping
+    (:func:`map_to_gamut`, ``gamut="hue"``; ``"clip"`` clips per component);
+    the sRGB curve (IEC 61966-2-1, colour-science); ``round(255 x)``.
     The image is taken as linear Rec.709 (sRGB primaries).
     """
     import colour
@@ -194,15 +300,17 @@ def to_display(image, *, exposure: float = 0.0, tonemap: str = "clip") -> np.nda
         y = img @ _REC709_Y
         scale = np.where(y > 0, 1.0 / (1.0 + np.maximum(y, 0.0)), 1.0)
         img = img * scale[..., None]
-    enc = colour.cctf_encoding(np.maximum(img, 0.0), function="sRGB")
+    img = map_to_gamut(img, gamut=gamut)
+    enc = colour.cctf_encoding(img, function="sRGB")
     return spectra.rgb_to_8bit(enc, rule="clip")
 
 
 def write_png(path, image, *, exposure: float = 0.0, tonemap: str = "clip",
-              metadata: dict | None = None) -> Path:
+              gamut: str = "hue", metadata: dict | None = None) -> Path:
     """Write an sRGB 8-bit PNG of linear RGB ``image`` (see :func:`to_display`)."""
-    pixels = to_display(image, exposure=exposure, tonemap=tonemap)
-    attrs = {"oiio:ColorSpace": "sRGB", "brdf:exposure": float(exposure), "brdf:tonemap": tonemap}
+    pixels = to_display(image, exposure=exposure, tonemap=tonemap, gamut=gamut)
+    attrs = {"oiio:ColorSpace": "sRGB", "brdf:exposure": float(exposure), "brdf:tonemap": tonemap,
+             "brdf:gamut": gamut}
     for k, v in (metadata or {}).items():
         attrs[f"brdf:{k}"] = v
     return _write(path, pixels, ("R", "G", "B"), "uint8", attrs, ".png")
