@@ -6,6 +6,12 @@ t > 0 is the forward (specular) side, φd = π, with the mirror direction at t =
 t < 0 the back-scattering side, φd = 0, with the retro-reflection direction at t = -θi.
 Values are f_r in sr^-1 (no cosine).  Values <= 0 (RGB data hold some out-of-gamut
 negatives) cannot be drawn on a log axis and are left out; the figure says how many.
+
+The y-axis (and the polar radius) spans the *measured* data: the first material that is
+measured (not an analytic model nor a fit of one), or every material if none is.  A fit
+with a sharper peak than the data (GGX alpha = 0.0006 peaks at 1e5 sr^-1 over data near
+0.25) would otherwise set the axis and squash the data to the bottom decade; its curve is
+clipped at the top of the axis instead, and the legend and title say so with its peak.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ class InPlane:
     names: list
     values: list = field(repr=False)
     grey: list = field(default_factory=list)  # per material: one value on every channel
+    measured: list = field(default_factory=list)  # per material: measured data (not a model)
 
 
 def check_incidences(theta_i, what: str = "theta_i", degrees: bool = False) -> np.ndarray:
@@ -86,7 +93,19 @@ def in_plane(materials, theta_i, *, names=None, bands=None, n_theta_o: int = 179
     from ..materials import traits_of
 
     grey = [traits_of(m).colour == "grey" for m in materials]
-    return InPlane(th_i, t, basis, names, values, grey)
+    return InPlane(th_i, t, basis, names, values, grey, [_is_measured(m) for m in materials])
+
+
+def _is_measured(material) -> bool:
+    """Measured data: neither an analytic model nor a fitted one (which carries ``model``)."""
+    from ..models import Model
+
+    return not (isinstance(material, Model) or isinstance(getattr(material, "model", None), Model))
+
+
+def _axis_source(data: InPlane) -> int | None:
+    """Index of the material whose values set the axis: the first measured one, else None."""
+    return next((k for k, m in enumerate(data.measured) if m), None)
 
 
 def _positive(v: np.ndarray) -> np.ndarray:
@@ -94,12 +113,15 @@ def _positive(v: np.ndarray) -> np.ndarray:
 
 
 def _decade_range(data: InPlane) -> tuple[float, float]:
-    v = np.concatenate([x.ravel() for x in data.values])
+    """Whole decades spanning the measured material's values (every material's if none is)."""
+    src = _axis_source(data)
+    chosen = data.values if src is None else [data.values[src]]
+    v = np.concatenate([x.ravel() for x in chosen])
     v = v[np.isfinite(v) & (v > 0)]
     if v.size == 0:
         return 1e-3, 1.0
     hi = 10 ** np.ceil(np.log10(v.max()))
-    lo = max(10 ** np.floor(np.log10(np.percentile(v, 1))), hi * 1e-4)
+    lo = max(10 ** np.floor(np.log10(v.min())), hi * 1e-4)  # at most 4 decades
     if lo >= hi:  # every value the same power of ten
         lo = hi / 10.0
     return float(lo), float(hi)
@@ -119,6 +141,8 @@ def lobe_figure(data: InPlane, title: str | None = None):
     lo, hi = _decade_range(data)
     deg_o = np.degrees(data.theta_o)
     hidden = sum(int(np.sum(~(v > 0))) for v in data.values)
+    # per material: its peak where it rises above the axis (it is drawn clipped there)
+    peaks = [float(np.nanmax(v)) if np.any(v > hi) else None for v in data.values]
     for j, ti in enumerate(data.theta_i):
         ax = fig.add_subplot(2, n, j + 1)
         pax = fig.add_subplot(2, n, n + j + 1, projection="polar")
@@ -129,9 +153,9 @@ def lobe_figure(data: InPlane, title: str | None = None):
             one = k < len(data.grey) and data.grey[k]
             colours = ("0.3",) if one else data.basis.colours
             for c, colour in enumerate(colours):
-                y = _positive(vals[j, :, c])
+                y = np.minimum(_positive(vals[j, :, c]), hi)
                 ax.plot(deg_o, y, color=colour, ls=ls, lw=lw)
-                r = np.log10(np.clip(y, lo, None)) - np.log10(lo)
+                r = np.log10(np.clip(y, lo, hi)) - np.log10(lo)
                 pax.plot(data.theta_o, r, color=colour, ls=ls, lw=lw)
         ax.set_yscale("log")
         ax.set_ylim(lo, hi)
@@ -163,7 +187,9 @@ def lobe_figure(data: InPlane, title: str | None = None):
     handles = [Line2D([], [], color="k", ls=_LINESTYLES[k % len(_LINESTYLES)],
                       lw=2.0 if k == 0 else 1.4,
                       label=name + (" (grey: one line)" if k < len(data.grey) and data.grey[k]
-                                    and data.basis.kind != "grey" else ""))
+                                    and data.basis.kind != "grey" else "")
+                      + (f" (clipped at {hi:.0e}; peak {peaks[k]:.2g} sr⁻¹)"
+                         if peaks[k] is not None else ""))
                for k, name in enumerate(data.names)]
     handles += [Line2D([], [], color=c, lw=4, label=lab)
                 for lab, c in zip(data.basis.labels, data.basis.colours, strict=True)
@@ -171,7 +197,11 @@ def lobe_figure(data: InPlane, title: str | None = None):
     fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 6),
                fontsize=9, frameon=False)
     head = title or "In-plane f_r: " + " vs ".join(data.names)
+    src = _axis_source(data)
+    clipped = [n for n, p in zip(data.names, peaks, strict=True) if p is not None]
     note = f"{data.basis.description}" + (
-        f"; {hidden} value(s) <= 0 not drawn (log axis)" if hidden else "")
+        f"; {hidden} value(s) <= 0 not drawn (log axis)" if hidden else "") + (
+        f"; axis from {data.names[src]}; clipped above {hi:.0e} sr⁻¹: " + ", ".join(clipped)
+        if clipped and src is not None else "")
     fig.suptitle(f"{head}\n{note}", fontsize=11)
     return fig
