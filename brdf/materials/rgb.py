@@ -13,6 +13,20 @@ The published basis reproduces its primaries under D65 to ~1.3e-3 with colour-sc
 CIE 1931 2° observer at 1 nm; a 3 x 3 correction (within 1.3e-3 of the identity, computed
 once from colour-science) makes that exact, so the round trip below is limited only by
 the band sampling.
+**Band grids.**  The renderer samples f_r at its bands and integrates them with
+``spectra.xyz_weights`` (the band values interpolated onto 1 nm); a basis exact at 1 nm
+is then off by the band sampling (3.4 % on R of ``rgb(0.115, 0.507, 0.411)`` at 10 nm).
+So where :func:`basis` is asked for a band grid (strictly increasing, >= 5 bands, from
+<= 420 nm to >= 680 nm, steps <= 50 nm) the 3 x 3 correction is solved on that grid
+instead: ``C_grid`` with ``sRGB(basis(grid) @ W_D65(grid)) = I``, where ``W_D65(grid)``
+are the very weights the renderer uses (spectra, CIE 1931 2°, white Y = 1).  An RGB
+material then renders under D65 to its own RGB values to rounding (1e-6 tested at 5, 10
+and 20 nm grids) whatever the grid.  At wavelengths that are not such a grid (single
+wavelengths, a few plot bands) the 1 nm correction applies; the two differ by < 1e-2.
+Under other lights no RGB-to-spectrum map can be exact for every colour: the render
+shows the metamerism of the Mallett-Yuksel spectra, and the band sampling error of the
+light's weights (as for any spectral material).
+
 The map is *linear*: it applies to f_r values of any magnitude (a glossy peak of 1e3
 sr^-1), to negative, out-of-gamut values (the RGL files hold some), and it commutes with
 every linear step of the renderer (sums of lobes, lights, interpolation).  Under D65 the
@@ -126,7 +140,48 @@ def basis(wavelengths, colour_space: str = DEFAULT_SPACE) -> np.ndarray:
     grid = np.asarray(msds.wavelengths, dtype=float)
     vals = np.asarray(msds.values, dtype=float)  # (K, 3)
     b = np.stack([np.interp(wl, grid, vals[:, k]) for k in range(3)])  # (3, L) sRGB basis
-    return _to_srgb(colour_space).T @ (_d65_correction() @ b)
+    b = _d65_correction() @ b
+    if _is_band_grid(wl):
+        b = _grid_correction(tuple(wl.tolist())) @ b
+    return _to_srgb(colour_space).T @ b
+
+
+#: what counts as a render's band grid (see the module docstring, "Band grids")
+_GRID_MIN_BANDS = 5
+_GRID_COVER = (420.0, 680.0)  # nm: the grid starts at or below, ends at or above
+_GRID_MAX_STEP = 50.0  # nm
+
+
+def _is_band_grid(wl: np.ndarray) -> bool:
+    """True for a strictly increasing grid covering the visible at <= 50 nm steps."""
+    if wl.size < _GRID_MIN_BANDS or not (wl[0] <= _GRID_COVER[0] and wl[-1] >= _GRID_COVER[1]):
+        return False
+    step = np.diff(wl)
+    return bool(np.all(step > 0) and np.all(step <= _GRID_MAX_STEP))
+
+
+@lru_cache(maxsize=32)
+def _grid_correction(grid: tuple) -> np.ndarray:
+    """3 x 3 ``C`` with ``sRGB(C @ b(grid) @ W) = I`` for the 1 nm-corrected basis ``b``
+    sampled on ``grid`` and the renderer's D65 weights ``W = spectra.xyz_weights(D65,
+    grid)`` (CIE 1931 2°, white Y = 1), converted without adaptation as the renderer's
+    default (``white_balance=None``) does."""
+    import colour
+
+    import spectra
+
+    wl = np.asarray(grid, dtype=float)
+    msds = colour.recovery.MSDS_BASIS_FUNCTIONS_sRGB_MALLETT2019
+    src, vals = np.asarray(msds.wavelengths, float), np.asarray(msds.values, float)
+    b = _d65_correction() @ np.stack([np.interp(wl, src, vals[:, k]) for k in range(3)])
+    w = np.asarray(spectra.xyz_weights("D65", wl, observer="CIE 1931 2"), dtype=float)
+    xyz = b @ w  # (3 basis spectra, XYZ)
+    m = np.asarray(spectra.xyz_to_rgb(xyz, space="linear Rec.709", adaptation=None,
+                                      encode=False), dtype=float).T  # column k: basis k
+    cond = np.linalg.cond(m)
+    if not np.isfinite(cond) or cond > 1e3:  # a covering grid is within 1e-2 of I
+        return np.eye(3)
+    return np.linalg.inv(m).T
 
 
 def rgb_to_spectral(rgb, wavelengths, colour_space: str = DEFAULT_SPACE) -> np.ndarray:

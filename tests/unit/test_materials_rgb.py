@@ -30,7 +30,11 @@ def _srgb_under(illuminant: str, spectrum: np.ndarray) -> np.ndarray:
 def test_d65_render_of_upsampled_rgb_is_the_rgb(value):
     s = rgb.rgb_to_spectral(np.array(value), WL)
     got = _srgb_under("D65", s)
-    np.testing.assert_allclose(got, value, rtol=1e-6)  # the issue asks 1e-3
+    # A 1 nm 380-780 grid is a band grid: the basis is corrected for the renderer's
+    # integration there (spectra, 360-830 nm, the reflectance held beyond the grid; exact
+    # to 1e-6 in tests/regression/test_rgb_d65_grid.py), which differs from this 380-780
+    # colour-science integration by < 1e-4 (measured 8.1e-5).
+    np.testing.assert_allclose(got, value, rtol=0, atol=2e-4)  # the issue asks 1e-3
 
 
 def test_linear_in_magnitude_and_sign():
@@ -40,7 +44,9 @@ def test_linear_in_magnitude_and_sign():
     np.testing.assert_allclose(s[0], 1e3 * rgb.basis(WL)[0] + 2e2 * rgb.basis(WL)[1]
                                - 0.01 * rgb.basis(WL)[2], rtol=1e-12)
     np.testing.assert_allclose(s[1], 0.5, atol=1e-3)  # the basis sums to 1: grey stays flat
-    np.testing.assert_allclose(_srgb_under("D65", s[0]), v[0], rtol=1e-3, atol=1e-3)
+    # the 2e-4 (of the largest channel) integration difference of the test above
+    np.testing.assert_allclose(_srgb_under("D65", s[0]), v[0], rtol=0,
+                               atol=2e-4 * np.abs(v[0]).max())
 
 
 def test_fl11_shows_metamerism_a_d65_white_does_not():
