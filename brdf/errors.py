@@ -17,6 +17,7 @@ __all__ = [
     "BRDFFormatError",
     "BRDFFileLockedError",
     "BRDFWarning",
+    "BRDFDomainWarning",
 ]
 
 
@@ -53,3 +54,8 @@ class BRDFFileLockedError(BRDFError, TimeoutError):
 
 class BRDFWarning(UserWarning):
     """Something worked but the user should know (e.g. a zero-energy light)."""
+
+
+class BRDFDomainWarning(BRDFWarning):
+    """Values asked outside the domain a material knows (e.g. wavelengths beyond its
+    stored bands): the answer is the held end value, an extrapolation."""

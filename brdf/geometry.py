@@ -244,6 +244,19 @@ def _frame_of(h):
     return z, sin_t, cos_p, sin_p
 
 
+def _check_finite_directions(w: np.ndarray, name: str) -> None:
+    """Refuse NaN / Inf components of direction array ``w`` (..., 3), naming the first."""
+    ok = np.isfinite(w)
+    if not ok.all():
+        bad = np.argwhere(~ok.reshape(-1, w.shape[-1]) if w.ndim else ~ok.reshape(1, 1))
+        n = int(np.any(~ok, axis=-1).sum()) if w.ndim else 1
+        row = int(bad[0, 0])
+        value = w.reshape(-1, w.shape[-1])[row].tolist() if w.ndim else float(w)
+        raise BRDFValueError(
+            f"{name} must be finite unit directions (x, y, z); got {n} non-finite "
+            f"direction(s), the first at index {row}: {value}")
+
+
 def directions_to_half_diff(wi, wo):
     """Rusinkiewicz half/difference angles ``(theta_h, phi_h, theta_d, phi_d)``.
 
@@ -257,9 +270,16 @@ def directions_to_half_diff(wi, wo):
     >>> th, ph, td, pd = directions_to_half_diff(wi, wo)
     >>> bool(abs(th) < 1e-15 and abs(td - 0.3) < 1e-15)
     True
+
+    Raises
+    ------
+    BRDFValueError
+        A NaN or infinite component in ``wi`` or ``wo`` (its angles would be NaN).
     """
     wi = np.asarray(wi, dtype=float)
     wo = np.asarray(wo, dtype=float)
+    _check_finite_directions(wi, "wi")
+    _check_finite_directions(wo, "wo")
     h = half_vector(wi, wo)
     cos_t, sin_t, cos_p, sin_p = _frame_of(h)
     theta_h = np.arctan2(sin_t, cos_t)

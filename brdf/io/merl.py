@@ -137,7 +137,7 @@ class MERLMaterial:
         if wavelength is not None:
             from ..materials.bands import at_wavelengths
 
-            return at_wavelengths(self.eval(wi, wo), self.traits, wavelength)
+            return at_wavelengths(self.eval(wi, wo), self.traits, wavelength, owner=self)
         idx = self._indices(wi, wo)
         out = np.moveaxis(self.raw[(slice(None),) + idx], 0, -1) * MERL_SCALES
         out[(wi[:, 2] <= 0) | (wo[:, 2] <= 0)] = 0.0

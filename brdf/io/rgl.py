@@ -244,7 +244,7 @@ class RGLMaterial:
         if self.wavelengths is None and wavelength is not None:
             from ..materials.bands import at_wavelengths
 
-            return at_wavelengths(self.eval(wi, wo), self.traits, wavelength)
+            return at_wavelengths(self.eval(wi, wo), self.traits, wavelength, owner=self)
         value = self.eval_cos(wi, wo, wavelength)
         cos_o = np.maximum(wo[:, 2], _COS_FLOOR)
         if value.ndim == 2:
@@ -266,6 +266,11 @@ class RGLMaterial:
             )
         if np.any(lam <= 0):
             raise BRDFValueError(f"wavelength must be > 0 nm; got {lam.ravel()[:6]}")
+        from ..materials.bands import warn_outside_domain
+
+        stored = np.asarray(self._lam, dtype=float)
+        warn_outside_domain(self, lam, (float(stored.min()), float(stored.max())),
+                            f"RGLMaterial {self.path.name} ({stored.size} stored wavelengths)")
         return lam.ravel(), lam.ndim == 0
 
     def to_mitsuba(self) -> dict:

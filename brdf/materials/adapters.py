@@ -82,7 +82,7 @@ class TableMaterial:
                   "y": np.broadcast_to(y, lead).reshape(-1)}
         f = _to_fr(self.table.quantity, np.asarray(self.table.eval(wi, wo, **kw), float), wo)
         if wavelength is not None:
-            f = at_wavelengths(f, self._traits, wavelength)
+            f = at_wavelengths(f, self._traits, wavelength, owner=self)
         return f.reshape(lead + f.shape[1:])
 
     def narrowed(self, wavelengths: np.ndarray, incident, iso_tol: float = 1e-9):
@@ -192,7 +192,7 @@ class FittedMaterial:
         wi, wo, lead = pairs(wi, wo)
         f = self.model.eval(wi, wo, self._native)
         if wavelength is not None:
-            f = at_wavelengths(f, self._traits, wavelength)
+            f = at_wavelengths(f, self._traits, wavelength, owner=self)
         return f.reshape(lead + f.shape[1:])
 
     def to_dict(self) -> dict:

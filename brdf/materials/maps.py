@@ -71,7 +71,7 @@ class MapsMaterial:
             out[sel] = f.reshape(-1, nb)
         f = out[:, 0] if self._native is None else out
         if wavelength is not None:
-            f = at_wavelengths(f, self._traits, wavelength)
+            f = at_wavelengths(f, self._traits, wavelength, owner=self)
         return f.reshape(lead + f.shape[1:])
 
     def to_dict(self) -> dict:

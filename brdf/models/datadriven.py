@@ -162,7 +162,7 @@ class DataDrivenMicrofacet:
         if self._traits.colour == "grey":
             f = f[:, 0]
         if wavelength is not None:
-            f = at_wavelengths(f, self._traits, wavelength)
+            f = at_wavelengths(f, self._traits, wavelength, owner=self)
         return f.reshape(lead + f.shape[1:])
 
     # ------------------------------------------------------------ storage

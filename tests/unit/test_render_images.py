@@ -35,17 +35,18 @@ def test_exr_float32_linear_with_metadata(tmp_path, rng):
 
 def test_png_srgb_encoding_exposure_and_clip(tmp_path):
     lin = np.array([[[0.0, 0.18, 1.0], [-0.2, 0.5, 3.0]]])
-    out = to_display(lin)
+    out = to_display(lin, gamut="clip")  # per-component rule; the hue-keeping default is
+    # tested in tests/regression/test_png_gamut.py
     enc = colour.cctf_encoding(np.clip(lin, 0, 1), function="sRGB")
     np.testing.assert_array_equal(out, np.round(enc * 255).astype(np.uint8))
     assert out[0, 1, 0] == 0 and out[0, 1, 2] == 255  # negative clipped, highlight saturated
-    brighter = to_display(lin, exposure=1.0)
+    brighter = to_display(lin, exposure=1.0, gamut="clip")
     assert brighter[0, 0, 1] > out[0, 0, 1]
     grey = np.full((1, 1, 3), 3.0)
     tm = to_display(grey, tonemap="reinhard")  # Y / (1 + Y) = 0.75
     expect = np.round(colour.cctf_encoding(0.75, function="sRGB") * 255)
     assert to_display(grey)[0, 0, 0] == 255 and tm[0, 0, 0] == expect
-    path = write_png(tmp_path / "a.png", lin)
+    path = write_png(tmp_path / "a.png", lin, gamut="clip")
     back = oiio.ImageInput.open(str(path))
     assert back.spec().format == oiio.UINT8
     np.testing.assert_array_equal(back.read_image("uint8"), out)
