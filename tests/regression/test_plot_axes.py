@@ -58,8 +58,11 @@ def test_axis_from_measured_like_material():
 
 
 def test_no_measured_material_keeps_all_values_on_axis():
-    data = in_plane([load("lambert:albedo=0.8"), load(f"lambert:albedo=0.8+ggx:alpha={ALPHA}")],
-                    THETA_I, names=["a", "b"])
+    data = in_plane(
+        [load("lambert:albedo=0.8"), load(f"lambert:albedo=0.8+ggx:alpha={ALPHA}")],
+        THETA_I,
+        names=["a", "b"],
+    )
     assert data.measured == [False, False]
     limits, legend, title = _limits_and_text(data)
     spike = float(data.values[1].max())
@@ -72,7 +75,10 @@ def test_shared_rgl_files_against_a_spike(shared_data, name):
     path = shared_data / "rgl" / name
     if not path.is_file():
         pytest.skip(f"{path} is absent")
-    data = in_plane([load(str(path)), load(f"lambert:albedo=0.8+ggx:alpha={ALPHA}")], THETA_I,
-                    names=[name, "spike"])
+    data = in_plane(
+        [load(str(path)), load(f"lambert:albedo=0.8+ggx:alpha={ALPHA}")],
+        THETA_I,
+        names=[name, "spike"],
+    )
     assert data.measured == [True, False]
     _check(data)

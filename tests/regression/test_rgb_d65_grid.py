@@ -43,9 +43,15 @@ def _colour_rgb(spectra_on_grid, grid):
         for s in spectra_on_grid:
             sd = colour.SpectralDistribution(s, grid)
             xyz = colour.sd_to_XYZ(sd, CMFS, D65, method="Integration") / 100.0
-            out.append(colour.XYZ_to_RGB(xyz, "sRGB", illuminant=WHITE,
-                                         chromatic_adaptation_transform=None,
-                                         apply_cctf_encoding=False))
+            out.append(
+                colour.XYZ_to_RGB(
+                    xyz,
+                    "sRGB",
+                    illuminant=WHITE,
+                    chromatic_adaptation_transform=None,
+                    apply_cctf_encoding=False,
+                )
+            )
     return np.array(out)
 
 
@@ -67,8 +73,9 @@ def test_random_colours_are_their_own_colour_under_d65(step):
 def test_issue_colour_renders_to_itself_at_the_default_grid():
     rgb = np.array([0.115, 0.507, 0.411])
     m = load("lambert:albedo=rgb(0.115,0.507,0.411)")
-    img, _ = render(default_scene(m, [DirectionalLight("D65", 1.0, (0.0, 0.0, 1.0))],
-                                  width=9, height=9))
+    img, _ = render(
+        default_scene(m, [DirectionalLight("D65", 1.0, (0.0, 0.0, 1.0))], width=9, height=9)
+    )
     # Centre pixel: normal, light and view all on +z (cos = 1), so the pixel is the albedo.
     np.testing.assert_allclose(img[4, 4], rgb, rtol=0, atol=TOL)
 
