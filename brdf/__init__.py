@@ -26,7 +26,7 @@ configure_cache()  # before any sub-module imports numba: the kernels' on-disk c
 
 _SUBMODULES = ("atomic", "bench", "checks", "cli", "demo", "errors", "fit", "formats",
                "geometry", "io", "jit", "materials", "measure", "models", "plots", "render",
-               "store", "timestamps", "traits")
+               "store", "timestamps", "traits", "verdict")
 
 __all__ = ["__version__"]  # the sub-modules load on first access; `import *` stays light
 

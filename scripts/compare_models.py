@@ -6,7 +6,7 @@ Usage
     python3 scripts/compare_models.py [FILE ...] [--light FL11] [--doc docs/fit.md]
                                       [--max-seconds S] [--json out.json]
 
-Runs :func:`brdf.fit.ladder.run_ladder` on each file (default: the RGL files in
+Runs :func:`brdf.verdict.ladder.run_ladder` on each file (default: the RGL files in
 ``../shared/data/rgl`` beside the checkout) and writes a table of models x files (rmse,
 dE00 median/p95 of 64 x 64 renders against the file's under D65 and ``--light``,
 parameters or bytes, fit seconds) into ``--doc`` between the marker comments
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
                    help="Markdown page to write the table into ('-': print it)")
     p.add_argument("--json", type=Path, help="also write the ladders as JSON")
     args = p.parse_args(argv)
-    from brdf.fit.ladder import run_ladder
+    from brdf.verdict.ladder import run_ladder
 
     files = args.files or sorted((ROOT.parent / "shared" / "data" / "rgl").glob("*.bsdf"))
     if not files:

@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                             "one is a dielectric coat, alone a conductor (repeatable); "
                             "datadriven or bivariate: a tabulated model (Dupuy 2015 / "
                             "Romeiro 2008, brdf.fit.tabulated), alone; auto: the ladder of "
-                            "brdf.fit.ladder, ranked by the dE00 of its renders")
+                            "brdf.verdict.ladder, ranked by the dE00 of its renders")
     which.add_argument("--all", action="store_true",
                        help="fit every model of brdf.models.available() and lambert + each "
                             "glossy one")
@@ -112,8 +112,8 @@ def _data(args: argparse.Namespace):
 
 
 def _verdicts(args: argparse.Namespace, results) -> None:
-    """Each result's verdict in colour (brdf.fit.verdict), against DATA rendered once."""
-    from ..fit.verdict import reference_of, verdict
+    """Each result's verdict in colour (brdf.verdict.colour), against DATA rendered once."""
+    from ..verdict.colour import reference_of, verdict
 
     if not results:
         return
@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
 
         return _texel_run(args)
     from .. import fit as fitmod
-    from ..fit.verdict import verdict_text
+    from ..fit.result import verdict_text
 
     if args.all:
         from .. import models
@@ -209,8 +209,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_tabulated(args: argparse.Namespace) -> int:
     """``--model datadriven`` / ``--model bivariate``: a tabulated model (brdf.fit.tabulated)."""
+    from ..fit.result import verdict_text
     from ..fit.tabulated import fit_tabulated
-    from ..fit.verdict import verdict_text
 
     r = fit_tabulated(args.model[0], args.data, n_samples=args.samples,
                       nan_policy=args.nan_policy)
@@ -231,8 +231,8 @@ def _run_tabulated(args: argparse.Namespace) -> int:
 
 
 def _run_auto(args: argparse.Namespace) -> int:
-    """``--model auto``: the ladder of brdf.fit.ladder, ranked by dE00; every fit saved."""
-    from ..fit.ladder import run_ladder, save_ladder
+    """``--model auto``: the ladder of brdf.verdict.ladder, ranked by dE00; every fit saved."""
+    from ..verdict.ladder import run_ladder, save_ladder
 
     ladder = run_ladder(args.data, light=args.verdict_light, max_seconds=args.max_seconds,
                         n_samples=args.samples, nan_policy=args.nan_policy,

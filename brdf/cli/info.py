@@ -71,8 +71,7 @@ def _merl(m) -> tuple[str, dict]:
 def _fits(path: str) -> tuple[str, dict]:
     import h5py
 
-    from ..fit.result import load_result
-    from ..fit.verdict import verdict_text
+    from ..fit.result import load_result, verdict_text
 
     with h5py.File(path, "r") as f:
         names = sorted(f.get("fits", {}))

@@ -33,7 +33,7 @@ from .._atomic import file_lock
 from .._json import to_jsonable
 from ..errors import BRDFFormatError, BRDFKeyError, BRDFValueError
 
-__all__ = ["FitResult", "load_result", "FORMAT", "SCHEMA_VERSION"]
+__all__ = ["FitResult", "load_result", "verdict_text", "FORMAT", "SCHEMA_VERSION"]
 
 FORMAT = _hdf5.format_name("fit")  # earlier versions wrote "brdf-fit"
 SCHEMA_VERSION = 1
@@ -75,7 +75,7 @@ class FitResult:
     #: "converged", or the failed checks of brdf.fit.diagnose joined by ","
     fit_status: str = "converged"
     diagnosis: dict = field(default_factory=dict)
-    #: dE00 of renders of the fit vs the measured material (brdf.fit.verdict.verdict)
+    #: dE00 of renders of the fit vs the measured material (brdf.verdict.colour.verdict)
     verdict: dict = field(default_factory=dict)
     data_path: Path | None = None
     data_provenance: dict = field(default_factory=dict)
@@ -276,8 +276,6 @@ class FitResult:
                      + (f", chi2/value {m['chi2_per_value']:.4g}" if "chi2" in m else ""))
         lines.append(f"  AIC {self.aic:.6g}, BIC {self.bic:.6g}")
         if self.verdict:
-            from .verdict import verdict_text
-
             lines.append(f"  renders vs the data: {verdict_text(self.verdict)}")
         lines.append(f"  fit {self.fit_seconds:.3f} s, {self.n_evaluations} model evaluations "
                      f"({self.nfev} residual, {self.njev} Jacobian); eval "
@@ -397,7 +395,7 @@ def load_result(path: str | Path, name: str | None = None):
         names = sorted(fits) if fits is not None else []
         chosen = fits.attrs.get("chosen") if fits is not None else None
         if name is None and isinstance(chosen, str) and chosen in names:
-            name = chosen  # the fit `brdf fit --model auto` chose (brdf.fit.ladder)
+            name = chosen  # the fit `brdf fit --model auto` chose (brdf.verdict.ladder)
         if name is None:
             if len(names) != 1:
                 raise BRDFKeyError(f"{str(path)!r} holds fits {names}; choose one (name=..., "
@@ -483,3 +481,13 @@ def _from_dict(d: dict, theta, cov, corr, wl, path: Path) -> FitResult:
 
 
 FitResult.load = staticmethod(load_result)  # FitResult.load(path, name=None)
+
+
+def verdict_text(v: dict | None) -> str:
+    """``dE00 D65 1.2/3.4, FL11 1.3/3.9`` (median/p95), or why there is none."""
+    if not v:
+        return "no colour verdict"
+    if not v.get("available"):
+        return f"no colour verdict ({v.get('reason')})"
+    return "dE00 " + ", ".join(f"{n} {s['median']:.2f}/{s['p95']:.2f}"
+                               for n, s in v["lights"].items()) + " (median/p95)"

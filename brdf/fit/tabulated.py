@@ -301,7 +301,7 @@ class TabulatedFit:
         self.n_samples = int(n_samples)
         self.n_values = int(n_values)
         self.data_path = Path(data_path) if data_path else None
-        #: dE00 of renders of the fit vs the measured material (brdf.fit.verdict.verdict)
+        #: dE00 of renders of the fit vs the measured material (brdf.verdict.colour.verdict)
         self.verdict: dict = {}
         t = material.traits
         self.channels = tuple(t.channels)

@@ -1,5 +1,5 @@
-"""The verdict in colour of a fit (brdf.fit.verdict) and ``brdf fit --model auto``
-(brdf.fit.ladder): the verdict against an independent render comparison, the ladder on a
+"""The verdict in colour of a fit (brdf.verdict.colour) and ``brdf fit --model auto``
+(brdf.verdict.ladder): the verdict against an independent render comparison, the ladder on a
 generated campaign and a table, the fit file holding every fit with the chosen one."""
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ from brdf import geometry as geo
 from brdf import measure, models
 from brdf.cli import main
 from brdf.fit import load_result
-from brdf.fit.ladder import run_ladder
-from brdf.fit.verdict import reference_of, verdict
 from brdf.materials import as_material
 from brdf.render import DirectionalLight, compare_renders, default_scene, render
 from brdf.store import Axis
+from brdf.verdict.colour import reference_of, verdict
+from brdf.verdict.ladder import run_ladder
 
 
 def _truth():

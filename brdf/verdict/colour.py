@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BRDFValueError
+from ..fit.result import verdict_text
 
 __all__ = ["DEFAULT_LIGHT", "DEFAULT_SIZE", "DIRECTION", "THRESHOLD", "Reference",
            "reference_of", "verdict", "verdict_text"]
@@ -151,13 +152,3 @@ def verdict(fit: Any, reference: Reference | str, *, threshold: float = THRESHOL
             "direction": list(reference.direction), "pixel_set": PIXELS,
             "threshold": float(threshold), "looks_like_data": bool(med <= threshold),
             "seconds": time.perf_counter() - t0}
-
-
-def verdict_text(v: dict | None) -> str:
-    """``dE00 D65 1.2/3.4, FL11 1.3/3.9`` (median/p95), or why there is none."""
-    if not v:
-        return "no colour verdict"
-    if not v.get("available"):
-        return f"no colour verdict ({v.get('reason')})"
-    return "dE00 " + ", ".join(f"{n} {s['median']:.2f}/{s['p95']:.2f}"
-                               for n, s in v["lights"].items()) + " (median/p95)"

@@ -2,7 +2,7 @@
 
 :func:`run_ladder` fits each model of :data:`LADDER` to the data (the analytic ones by
 :func:`brdf.fit.fit`, the tabulated ones by :func:`brdf.fit.tabulated.fit_tabulated`),
-takes each fit's verdict in colour (:mod:`brdf.fit.verdict`: dE00 of renders of the fit vs
+takes each fit's verdict in colour (:mod:`brdf.verdict.colour`: dE00 of renders of the fit vs
 the measured material, under D65 and a second light) and ranks them by the D65 dE00
 median (rounded to 0.01; BIC breaks ties, a tabulated model having none ranks after an
 analytic one of equal dE00).  Data that cannot be rendered (a scattered dataset) have no
@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import BRDFError, BRDFValueError
-from .verdict import DEFAULT_LIGHT, DEFAULT_SIZE, THRESHOLD, reference_of, verdict
+from .colour import DEFAULT_LIGHT, DEFAULT_SIZE, THRESHOLD, reference_of, verdict
 
 __all__ = ["LADDER", "Ladder", "run_ladder"]
 
@@ -159,8 +159,8 @@ def run_ladder(data: Any, *, models=LADDER, light: str = DEFAULT_LIGHT,
         ``rmse`` (sr^-1), ``rel_error``, ``bic``, ``converged``, ``fit_seconds``,
         ``eval_ns_per_sample``, ``dE00`` ({light: {median, p95}} or None), or ``failed``.
     """
-    from . import as_fit_data, fit
-    from .tabulated import fit_tabulated, is_tabulated
+    from ..fit import as_fit_data, fit
+    from ..fit.tabulated import fit_tabulated, is_tabulated
 
     if max_seconds is not None and not max_seconds > 0:
         raise BRDFValueError(f"max_seconds must be > 0 s; got {max_seconds!r}")
