@@ -1,7 +1,8 @@
 """``brdf info FILE``: what a BRDF file holds, in any format the toolkit reads.
 
 Store tables (axes, sizes, symmetry, provenance), measurement datasets (samples,
-bands, ground truth), RGL ``.bsdf``, MERL ``.binary`` and goniometer text scans;
+bands, ground truth), fit results, per-texel maps, chain files (runs, ensembles, steps,
+verdict), RGL ``.bsdf``, MERL ``.binary`` and goniometer text scans;
 the format is recognised by :func:`brdf.io.detect_format`.
 """
 
@@ -69,12 +70,9 @@ def _merl(m) -> tuple[str, dict]:
 
 
 def _fits(path: str) -> tuple[str, dict]:
-    import h5py
+    from ..fit.result import fit_names, load_result
 
-    from ..fit.result import load_result
-
-    with h5py.File(path, "r") as f:
-        names = sorted(f.get("fits", {}))
+    names = fit_names(path)
     rows = []
     for n in names:
         r = load_result(path, n)
@@ -97,6 +95,31 @@ def _maps(m) -> tuple[str, dict]:
             f"{s['fitted']} fitted, {s['converged']} converged", s)
 
 
+def _chains(path: str) -> tuple[str, dict]:
+    from ..fit.bayes.chains import describe_chains
+
+    runs = describe_chains(path)
+    rows = []
+    for name, r in runs.items():
+        ens, summ = r["ensembles"], r["summary"] or {}
+        rows.append({"run": name, "ensembles": len(ens),
+                     "walkers": ens[0]["nwalkers"] if ens else None,
+                     "dims": ens[0]["ndim"] if ens else None,
+                     "steps": min((e["iteration"] for e in ens), default=0),
+                     "saved": r["posterior"], "converged": summ.get("converged"),
+                     "reason": summ.get("reason")})
+
+    def state(r):
+        if r["converged"] is None:
+            return "not finished"
+        return "converged" if r["converged"] else "NOT CONVERGED"
+
+    text = f"chain file: {len(rows)} run(s): " + "; ".join(
+        f"{r['run']} ({r['ensembles']} ensembles x {r['walkers']} walkers, {r['steps']} steps, "
+        f"{state(r)})" for r in rows)
+    return text, {"runs": rows}
+
+
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -113,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
         text, info = _store(args.file)
     elif kind == "fit":
         text, info = _fits(args.file)
+    elif kind == "chains":
+        text, info = _chains(args.file)
     else:
         obj = io.load(args.file, format=kind)
         text, info = {"rgl": _rgl, "merl": _merl, "maps": _maps}.get(kind, _dataset)(obj)

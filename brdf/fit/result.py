@@ -30,13 +30,47 @@ import numpy as np
 
 from .. import _hdf5
 from .._atomic import file_lock
+from .._h5schema import Array, Attr, Group, J, check
 from .._json import to_jsonable
 from ..errors import BRDFFormatError, BRDFKeyError, BRDFValueError
 
-__all__ = ["FitResult", "load_result", "FORMAT", "SCHEMA_VERSION"]
+__all__ = ["FitResult", "load_result", "fit_names", "rebuild", "FORMAT", "SCHEMA_VERSION",
+           "FIT_DICT", "FIT_GROUP"]
 
 FORMAT = _hdf5.format_name("fit")  # earlier versions wrote "brdf-fit"
 SCHEMA_VERSION = 1
+
+_NUM = J((float, type(None)))  # JSON writes NaN and infinity as null
+_INT = J((int, type(None)))
+_OBJ = J((dict, type(None)))
+#: the JSON of :meth:`FitResult.to_dict` as :func:`load_result` reads it back
+FIT_DICT = J(dict, keys={
+    "model_dict": J(dict, keys={"type": J(str)}), "loss": J(str),
+    "n_values": J(int), "n_samples": J(int),
+    "metrics": J(dict, keys={k: _NUM for k in (
+        "rmse", "rel_error_mean", "rel_error_median", "max_abs_error", "rms_log", "rms_cbrt",
+        "rmse_cosine")}),
+    "params": _OBJ, "options": _OBJ, "init": _OBJ, "diagnosis": _OBJ, "data": J(
+        (dict, type(None)), keys={"path": J((str, type(None)), optional=True)}),
+    "fixed": J((list, type(None)), items=J(str)), "at_bounds": J((list, type(None))),
+    "channels": J((list, type(None)), items=J(str)),
+    "aic": _NUM, "bic": _NUM, "log_likelihood": J((float, type(None)), optional=True),
+    "fit_seconds": _NUM, "eval_ns_per_sample": _NUM,
+    "n_evaluations": _INT, "nfev": _INT, "njev": _INT, "jacobian_rank": _INT,
+    "status": J((int, type(None))), "converged": J((bool, type(None))),
+    "message": J(str), "absolute_sigma": J(bool),
+    "colour_space": J((str, type(None))), "fit_status": J((str, type(None)), optional=True),
+})
+#: one group ``/fits/<name>`` of a fit-results file (P free parameters, L bands)
+FIT_GROUP = Group(
+    attrs={"json": Attr("json", json=FIT_DICT)},
+    datasets={"theta": Array("f", ("P",), read=True),
+              "covariance": Array("f", ("P", "P"), read=True),
+              "correlation": Array("f", ("P", "P"), read=True),
+              "stderr": Array("f", ("P",), optional=True),
+              "wavelengths": Array("f", ("L",), optional=True, read=True, finite=True,
+                                   range=(1.0, 1e6), increasing=True)},
+)
 
 
 @dataclass
@@ -343,6 +377,23 @@ class FitResult:
         return path
 
 
+def fit_names(path: str | Path) -> list[str]:
+    """The names of the fits a fit-results file holds (the groups of ``/fits``), sorted.
+
+    Raises
+    ------
+    BRDFFileNotFoundError, BRDFFormatError
+    """
+    import h5py
+
+    label = repr(str(path))
+    with _hdf5.open_untrusted(Path(path), "fit") as f:
+        fits = f.get("fits")
+        if fits is not None and not isinstance(fits, h5py.Group):
+            raise BRDFFormatError(f"file {label}: /fits is a dataset; expected a group")
+        return sorted(fits) if fits is not None else []
+
+
 def load_result(path: str | Path, name: str | None = None) -> FitResult:
     """Read a stored fit back as the :class:`FitResult` that was saved.
 
@@ -366,7 +417,11 @@ def load_result(path: str | Path, name: str | None = None) -> FitResult:
     path = Path(path)
     label = repr(str(path))
     with _hdf5.open_untrusted(path, "fit") as f:
+        import h5py
+
         fits = f.get("fits")
+        if fits is not None and not isinstance(fits, h5py.Group):
+            raise BRDFFormatError(f"file {label}: /fits is a dataset; expected a group")
         names = sorted(fits) if fits is not None else []
         if name is None:
             if len(names) != 1:
@@ -376,28 +431,36 @@ def load_result(path: str | Path, name: str | None = None) -> FitResult:
         if name not in names:
             raise BRDFKeyError(f"{str(path)!r} has no fit {name!r}; it holds {names}")
         g = fits[name]
-        try:
-            d = json.loads(g.attrs["json"])
-            theta = np.asarray(_hdf5.read(g["theta"], label), dtype=float)
-            cov = np.asarray(_hdf5.read(g["covariance"], label), dtype=float)
-            corr = np.asarray(_hdf5.read(g["correlation"], label), dtype=float)
-            wl = (np.asarray(_hdf5.read(g["wavelengths"], label), dtype=float)
-                  if "wavelengths" in g else None)
-        except BRDFFormatError:
-            raise
-        except (KeyError, ValueError, TypeError, AttributeError) as exc:
-            raise BRDFFormatError(f"file {label}: fit {name!r} is incomplete or corrupt "
-                                  f"({type(exc).__name__}); expected what FitResult.save "
-                                  "writes") from None
-        if not isinstance(d, dict):
-            raise BRDFFormatError(f"file {label}: fit {name!r} holds no JSON object")
+        if not isinstance(g, h5py.Group):
+            raise BRDFFormatError(f"file {label}: /fits/{name} is a dataset; expected a group")
+        c = check(g, FIT_GROUP, label)
+        d = c.attrs["json"]
+        theta, cov, corr = (np.asarray(c.arrays[k], dtype=float)
+                            for k in ("theta", "covariance", "correlation"))
+        wl = c.arrays.get("wavelengths")
+    return rebuild(d, theta, cov, corr, wl, path, f"file {label}: fit {name!r}")
+
+
+def rebuild(d: dict, theta, cov, corr, wl, path: Path, what: str) -> FitResult:
+    """:class:`FitResult` from a stored dict (checked against :data:`FIT_DICT`) and arrays.
+
+    Anything the schema cannot say (a model dict the toolkit does not know, a layout
+    whose size differs from ``theta``) is one :class:`BRDFFormatError` starting with
+    ``what`` (e.g. ``"file 'f.h5': fit 'ggx'"``).
+    """
     try:
-        return _from_dict(d, theta, cov, corr, wl, path)
+        res = _from_dict(d, theta, cov, corr, wl, path)
     except BRDFFormatError:
         raise
-    except (KeyError, ValueError, TypeError, AttributeError) as exc:
-        raise BRDFFormatError(f"file {label}: fit {name!r} cannot be rebuilt "
-                              f"({type(exc).__name__}: {str(exc)[:80]})") from None
+    except (KeyError, ValueError, TypeError, AttributeError, IndexError) as exc:
+        msg = str(exc).splitlines()[0][:80] if str(exc) else ""
+        raise BRDFFormatError(f"{what} cannot be rebuilt ({type(exc).__name__}: {msg})") \
+            from None
+    n = len(res.layout.labels)
+    if n != theta.size:
+        raise BRDFFormatError(f"{what}: its model has {n} free parameters but theta holds "
+                              f"{theta.size} values; expected as many")
+    return res
 
 
 def _from_dict(d: dict, theta, cov, corr, wl, path: Path) -> FitResult:

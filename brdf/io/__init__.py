@@ -99,8 +99,11 @@ def load(path: str | os.PathLike, format: str | None = None):
     -------
     object
         :class:`~brdf.io.rgl.RGLMaterial`, :class:`~brdf.io.merl.MERLMaterial`,
-        a :class:`brdf.measure.Dataset` (scans, measurement HDF5) or a
-        :class:`brdf.store.Table` (store HDF5).
+        a :class:`brdf.measure.Dataset` (scans, measurement HDF5), a
+        :class:`brdf.store.Table` (store HDF5), a :class:`brdf.fit.FitResult` (fit
+        results), :class:`brdf.fit.texels.maps.TexelMaps` (per-texel maps) or a
+        :class:`brdf.fit.bayes.Posterior` (chain file: its only saved run,
+        :func:`brdf.fit.bayes.chains.read_chains`).
 
     Raises
     ------
@@ -141,4 +144,8 @@ def load(path: str | os.PathLike, format: str | None = None):
         from ..fit.texels.maps import load_maps
 
         return load_maps(path)
+    if kind == "chains":
+        from ..fit.bayes.chains import read_chains
+
+        return read_chains(path)
     raise BRDFFormatError(f"format must be one of {FORMATS}; got {kind!r}")

@@ -29,7 +29,6 @@ steps per ensemble.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -45,7 +44,7 @@ from ..data import FitData, as_fit_data
 from ..forward import from_data
 from ..least_squares import _auto_threads, fit
 from . import diagnostics
-from .chains import BufferedHDFBackend, run_group
+from .chains import BufferedHDFBackend, run_group, stored_summary
 from .likelihood import LogPosterior
 from .options import (
     ConvergenceOptions,
@@ -163,18 +162,6 @@ def _instrument(fd, fwd_all, lo, start, train, i_tr, i_ho, held):
     return fwd, None if held is None else fwd_all.subset(i_ho), err
 
 
-def _stored_summary(path, run: str) -> dict | None:
-    if path is None or not Path(path).exists():
-        return None
-    import h5py
-
-    with h5py.File(path, "r") as f:
-        g = f.get(f"runs/{run}")
-        if g is None or "summary" not in g.attrs:
-            return None
-        return json.loads(g.attrs["summary"])
-
-
 def sample(
     model_or_name: Any,
     data: Any,
@@ -266,7 +253,7 @@ def sample(
         fwd_all = from_data(fd, ins, "separable" if lo.instrument_rule == "separable"
                             else "full")
     train, held, i_tr, i_ho = _split(fd, po.holdout, rng)
-    stored = _stored_summary(backend, run) if resume else None
+    stored = stored_summary(backend, run) if resume else None
     with numba_threads(_auto_threads(so.threads, train.n_values)):
         t_fit = time.perf_counter()
         if start is None:

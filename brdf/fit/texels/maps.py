@@ -12,7 +12,8 @@ Layout (maps are indexed ``[ix, iy]``: x first, like a store table)::
     /                 attrs: format, schema_version, model (JSON), loss, labels (JSON),
                              names (JSON: parameter name of each label), options (JSON),
                              source (JSON), block, n_blocks, created, toolkit_version
-    x (nx,), y (ny,)  texel coordinates (units attribute)
+    x (nx,), y (ny,)  texel coordinates (units attribute), strictly increasing
+    wavelengths (L,)  nm, the bands of spectral data (absent for broadband data)
     parameter (P,)    the labels (``kd``, ``ks[550nm]`` ...)
     params    (nx, ny, P) float64   fitted values, natural units; NaN where not fitted
     stderr    (nx, ny, P) float64   standard errors
@@ -29,6 +30,12 @@ Layout (maps are indexed ``[ix, iy]``: x first, like a store table)::
 
 Blocks are ranges of the flat texel index ``ix * ny + iy``: block ``b`` holds
 ``[b * block, (b + 1) * block)``.
+
+Reading: every reader (:func:`load_maps`, :func:`read_meta`, :class:`MapsWriter`)
+opens the file through :func:`brdf._hdf5.open_untrusted` and checks it against
+:data:`MAPS_SCHEMA` (and :data:`MCMC_SCHEMA`) with :func:`brdf._h5schema.check` before
+indexing anything: a field of another shape, dtype or value range is one
+``BRDFFormatError`` naming the file and the field.
 """
 
 from __future__ import annotations
@@ -44,11 +51,12 @@ import numpy as np
 
 from ... import _hdf5
 from ..._atomic import file_lock
-from ...errors import BRDFKeyError, BRDFValueError
+from ..._h5schema import Array, Attr, Group, J, check
+from ...errors import BRDFFormatError, BRDFKeyError, BRDFValueError
 from ...timestamps import utc_now as _now
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "STATUS", "NOT_RUN", "NO_DATA", "FAILED", "create",
-           "MapsWriter", "TexelMaps", "load_maps", "read_meta"]
+           "MapsWriter", "TexelMaps", "load_maps", "read_meta", "MAPS_SCHEMA", "MCMC_SCHEMA"]
 
 FORMAT = _hdf5.format_name("texel-maps")  # earlier versions wrote "brdf-texel-maps"
 WRITER_WAIT = 5.0  # seconds a second writer waits for the lock before one clear line
@@ -73,6 +81,45 @@ MCMC_FIELDS = {
     "acceptance": ("f8", np.nan, False), "coverage": ("f8", np.nan, False),
     "wall_seconds": ("f8", np.nan, False), "failed": ("u1", 0, False),
 }
+_INT_KINDS = {"i1": (-128, 127), "u1": (0, 1), "i2": (-1, 32767), "i4": (0, 2**31 - 1)}
+
+
+def _field(dtype: str, per_param: bool, shape_of_one: tuple) -> Array:
+    shape = (*shape_of_one, "P") if per_param else shape_of_one
+    if dtype[0] == "f":
+        return Array("f", shape, read=True)
+    lo_hi = (min(STATUS), max(STATUS)) if dtype == "i1" else _INT_KINDS[dtype]
+    return Array("biu", shape, read=True, range=lo_hi)
+
+
+_LIST_OF_STR = J(list, items=J(str))
+#: the root of a maps file: what every reader checks before it indexes an array
+MAPS_SCHEMA = Group(
+    attrs={"model": Attr("json", json=J(dict, keys={"type": J(str)})),
+           "labels": Attr("json", json=J(list, items=J(str), dim="P")),
+           "names": Attr("json", json=J(list, items=J(str), dim="P")),
+           "options": Attr("json", json=J(dict)), "loss": Attr(str),
+           "source": Attr("json", json=J(dict), optional=True),
+           "block": Attr(int, range=(1, 2**40)), "n_blocks": Attr(int, dim="n_blocks"),
+           "mcmc": Attr("json", json=J(dict), optional=True)},
+    datasets={"x": Array("f", ("nx",), read=True, finite=True, increasing=True, min_size=1),
+              "y": Array("f", ("ny",), read=True, finite=True, increasing=True, min_size=1),
+              "wavelengths": Array("f", ("L",), optional=True, read=True, finite=True,
+                                   increasing=True, range=(1.0, 1e6)),
+              **{k: _field(d, per, ("nx", "ny")) for k, (d, _, per) in FIELDS.items()},
+              "has_data": Array("biu", ("nx", "ny"), read=True, range=(0, 1)),
+              "done": Array("biu", ("n_blocks",), read=True, range=(0, 1))},
+)
+#: the ``mcmc`` group (M sampled texels, Q labels)
+MCMC_SCHEMA = Group(
+    attrs={"labels": Attr("json", json=J(list, items=J(str), dim="Q"))},
+    datasets={"texels": Array("iu", ("M", 2), read=True, range=(0, 2**31)),
+              **{k: (Array("f", ("M", "Q") if per else ("M",), read=True) if d[0] == "f" else
+                     Array("biu", ("M", "Q") if per else ("M",), read=True,
+                           range=_INT_KINDS[d]))
+                 for k, (d, _, per) in MCMC_FIELDS.items()},
+              "done": Array("biu", ("M",), read=True, range=(0, 1))},
+)
 _UNITS = {"cost": "loss units", "rmse": "sr^-1", "fit_seconds": "s", "params": "natural",
           "stderr": "natural"}
 
@@ -103,8 +150,12 @@ def flat_pieces(lo: int, hi: int, ny: int):
 
 def create(path: str | os.PathLike, *, x: np.ndarray, y: np.ndarray, labels: list[str],
            names: list[str], model: dict, loss: str | None, options: dict, source: dict,
-           block: int, has_data: np.ndarray, units: str = "1", mcmc: dict | None = None) -> Path:
+           block: int, has_data: np.ndarray, units: str = "1", mcmc: dict | None = None,
+           wavelengths: np.ndarray | None = None) -> Path:
     """Write a new, empty maps file atomically (see the module docstring).
+
+    ``wavelengths`` (nm) are the bands of spectral data: recorded, so the maps render
+    and evaluate as a spectral material (:class:`brdf.materials.maps.MapsMaterial`).
 
     Returns
     -------
@@ -131,6 +182,9 @@ def create(path: str | os.PathLike, *, x: np.ndarray, y: np.ndarray, labels: lis
         f.create_dataset("x", data=np.asarray(x, float)).attrs["units"] = units
         f.create_dataset("y", data=np.asarray(y, float)).attrs["units"] = units
         f.create_dataset("parameter", data=np.array(labels, dtype=h5py.string_dtype()))
+        if wavelengths is not None:
+            f.create_dataset("wavelengths", data=np.asarray(wavelengths, float).reshape(-1)
+                             ).attrs["units"] = "nm"
         for name, (dtype, fill, per_param) in FIELDS.items():
             shape = (nx, ny, p) if per_param else (nx, ny)
             # data= allocates the contiguous storage now: later writes touch raw data only
@@ -164,17 +218,74 @@ def _open(path: Path, mode: str):
     return _hdf5.open_untrusted(path, "texel-maps", mode=mode)
 
 
+def _checked(f, path: Path):
+    """The file checked against :data:`MAPS_SCHEMA` (and :data:`MCMC_SCHEMA`), and the
+    block arithmetic: ``n_blocks`` blocks of ``block`` texels cover the grid."""
+    label = repr(str(path))
+    c = check(f, MAPS_SCHEMA, label)
+    nx, ny = c.dims["nx"], c.dims["ny"]
+    block, n_blocks = c.attrs["block"], c.attrs["n_blocks"]
+    if n_blocks != -(-(nx * ny) // block):
+        raise BRDFFormatError(
+            f"file {label}: attribute 'n_blocks' holds {n_blocks}; expected "
+            f"{-(-(nx * ny) // block)} (blocks of {block} texels over {nx} x {ny})")
+    wl, named = c.arrays.get("wavelengths"), _label_wavelengths(c.attrs["labels"])
+    if wl is not None and named is not None and named.size != wl.size:
+        raise BRDFFormatError(f"file {label}: dataset '/wavelengths' holds {wl.size} bands; "
+                              f"expected the {named.size} the per-band labels name")
+    mc = None
+    if "mcmc" in f:
+        import h5py
+
+        if not isinstance(f["mcmc"], h5py.Group):
+            raise BRDFFormatError(f"file {label}: /mcmc is a dataset; expected a group")
+        mc = check(f["mcmc"], MCMC_SCHEMA, label)
+        t = mc.arrays["texels"]
+        if t.size and (t[:, 0].max() >= nx or t[:, 1].max() >= ny):
+            raise BRDFFormatError(f"file {label}: dataset '/mcmc/texels' holds a texel outside "
+                                  f"the {nx} x {ny} grid; expected indices inside it")
+    if "errors" in f and not isinstance(f["errors"], __import__("h5py").Group):
+        raise BRDFFormatError(f"file {label}: /errors is a dataset; expected a group")
+    return c, mc
+
+
+def _errors(f, label: str) -> dict:
+    """``{block: [[ix, iy, message], ...]}`` from the ``errors`` group's attributes."""
+    out = {}
+    g = f.get("errors")
+    for k, v in (g.attrs.items() if g is not None else ()):
+        try:
+            out[int(k)] = json.loads(v)
+        except (ValueError, TypeError, RecursionError):
+            raise BRDFFormatError(f"file {label}: attribute {k[:40]!r} of '/errors' holds "
+                                  "no JSON list; expected a block number and a JSON list of "
+                                  "[ix, iy, message]") from None
+    return out
+
+
 def read_meta(path: str | os.PathLike) -> dict:
-    """The root attributes (JSON decoded), ``x``, ``y`` and ``done`` of a maps file."""
-    with _open(Path(path), "r") as f:
+    """The root attributes (JSON decoded), ``x``, ``y`` and ``done`` of a maps file.
+
+    Raises
+    ------
+    BRDFFileNotFoundError, BRDFFormatError
+        No such file; not a maps file, or a field not as :data:`MAPS_SCHEMA` says.
+    """
+    path = Path(path)
+    with _open(path, "r") as f:
+        c, _ = _checked(f, path)
         meta = {k: _decode(k, v) for k, v in f.attrs.items()}
-        meta.update(x=f["x"][()], y=f["y"][()], done=f["done"][()].astype(bool))
+        meta.update(c.attrs)
+        meta.update(x=c.arrays["x"], y=c.arrays["y"], done=c.arrays["done"].astype(bool))
     return meta
 
 
 def _decode(key: str, value: Any) -> Any:
     if key in ("model", "labels", "names", "options", "source", "status_codes", "mcmc"):
-        return json.loads(value)
+        try:
+            return json.loads(value)
+        except (ValueError, TypeError, RecursionError):
+            return None  # optional, unchecked metadata (status_codes): not used to read
     return value.item() if isinstance(value, np.generic) else value
 
 
@@ -199,11 +310,16 @@ class MapsWriter:
         except BaseException:
             self._lock.close()
             raise
+        try:
+            c, _ = _checked(self._f, self.path)
+        except BaseException:
+            self.close()
+            raise
         self._fsync = fsync
-        self.ny = int(self._f["y"].shape[0])
-        self.block = int(self._f.attrs["block"])
-        self.n_blocks = int(self._f.attrs["n_blocks"])
-        self.n_texels = int(self._f["x"].shape[0]) * self.ny
+        self.ny = c.dims["ny"]
+        self.block = c.attrs["block"]
+        self.n_blocks = c.attrs["n_blocks"]
+        self.n_texels = c.dims["nx"] * self.ny
 
     def done(self) -> np.ndarray:
         """Boolean (n_blocks,): blocks already written."""
@@ -376,17 +492,43 @@ def load_maps(path: str | os.PathLike) -> TexelMaps:
     See :func:`brdf.fit.texels.fit_texels`.
     """
     path = Path(path)
+    label = repr(str(path))
     with _open(path, "r") as f:
+        c, mc = _checked(f, path)
         meta = {k: _decode(k, v) for k, v in f.attrs.items()}
-        arrays = {k: f[k][()] for k in (*FIELDS, "has_data")}
-        errors = {int(k): json.loads(v) for k, v in f["errors"].attrs.items()}
-        out = TexelMaps(path, f["x"][()], f["y"][()], meta["labels"], meta["names"],
-                        meta["model"], arrays, f["done"][()].astype(bool), meta)
-        if "mcmc" in f:
-            g = f["mcmc"]
-            out.meta["mcmc"] = {k: g[k][()] for k in g}
-            out.meta["mcmc"]["labels"] = json.loads(g.attrs["labels"])
-            out.meta["mcmc"]["errors"] = {int(k[6:]): str(v) for k, v in g.attrs.items()
-                                          if k.startswith("error_")}
+        meta.update(c.attrs)
+        arrays = {k: c.arrays[k] for k in (*FIELDS, "has_data")}
+        errors = _errors(f, label)
+        wl = c.arrays.get("wavelengths")
+        if wl is None:
+            wl = _label_wavelengths(c.attrs["labels"])
+        meta["wavelengths"] = wl
+        out = TexelMaps(path, c.arrays["x"], c.arrays["y"], c.attrs["labels"],
+                        c.attrs["names"], c.attrs["model"], arrays,
+                        c.arrays["done"].astype(bool), meta)
+        if mc is not None:
+            out.meta["mcmc"] = {k: v for k, v in mc.arrays.items()}
+            out.meta["mcmc"]["labels"] = mc.attrs["labels"]
+            out.meta["mcmc"]["errors"] = {}
+            for k, v in f["mcmc"].attrs.items():
+                if k.startswith("error_") and k[6:].isdigit():
+                    out.meta["mcmc"]["errors"][int(k[6:])] = str(v)[:2000]
     out.meta["errors"] = errors
     return out
+
+
+def _label_wavelengths(labels: list[str]) -> np.ndarray | None:
+    """The bands named by per-band labels (``albedo[550nm]``) of files written before the
+    ``wavelengths`` dataset; None when no label names a wavelength."""
+    import re
+
+    found = []
+    for lab in labels:
+        m = re.fullmatch(r"[^\[]+\[([0-9.eE+-]+)nm\]", lab)
+        if m:
+            try:
+                found.append(float(m.group(1)))
+            except ValueError:
+                return None
+    wl = np.unique(np.asarray(found, float))
+    return wl if wl.size and np.all(np.isfinite(wl)) and wl[0] > 0 else None

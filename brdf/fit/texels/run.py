@@ -75,7 +75,8 @@ def _open_or_create(output: Path, src, model: dict, labels, names, loss, options
         return
     _maps.create(output, x=src.x, y=src.y, labels=labels, names=names, model=model, loss=loss,
                  options=options, source=src.description, block=block, has_data=src.has_data,
-                 units=str(src.description.get("position_units", "1")), mcmc=mc)
+                 units=str(src.description.get("position_units", "1")), mcmc=mc,
+                 wavelengths=src.wavelengths)
 
 
 def _jsonable_options(options: dict) -> dict:
