@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ._hdf5 import require_memory
 from .errors import BRDFFormatError
 
 __all__ = ["J", "Attr", "Array", "Group", "Checked", "check", "show"]
@@ -132,8 +133,13 @@ class _Fail(Exception):
 def _bind(dims: dict, name: str, n: int, where: str) -> None:
     if name in dims and dims[name] != n:
         raise _Fail(where, f"length {n}", f"length {dims[name]} (dimension {name!r}, as "
-                    "elsewhere in the file)")
+                    f"{_origin(dims, name)})")
     dims[name] = n
+    dims.setdefault("__from__", {}).setdefault(name, where)
+
+
+def _origin(dims: dict, name: str) -> str:
+    return dims.get("__from__", {}).get(name, "elsewhere in the file")
 
 
 def _json(value: Any, spec: J, where: str, dims: dict) -> None:
@@ -270,11 +276,10 @@ def _shape_text(want: tuple, dims: dict) -> str:
     return "(" + ", ".join(parts) + ("," if len(parts) == 1 else "") + ")"
 
 
-def _dataset(obj, name: str, spec: Array, dims: dict, deferred: list, arrays: dict,
-             label: str) -> None:
+def _dataset(obj, name: str, spec: Array, dims: dict, arrays: dict):
+    """Check a dataset's dtype and shape (metadata only); the dataset if its values are
+    needed, else None."""
     import h5py
-
-    from ._hdf5 import read
 
     where = f"dataset {(obj.name.rstrip('/') + '/' + name)!r}"
     try:
@@ -284,7 +289,7 @@ def _dataset(obj, name: str, spec: Array, dims: dict, deferred: list, arrays: di
             from None
     if ds is None:
         if spec.optional:
-            return
+            return None
         raise _Fail(where, "nothing (missing)", "a dataset")
     if not isinstance(ds, h5py.Dataset):
         raise _Fail(where, "a group", "a dataset")
@@ -296,29 +301,36 @@ def _dataset(obj, name: str, spec: Array, dims: dict, deferred: list, arrays: di
     shape = tuple(int(n) for n in (ds.shape or ()))
     match = next((w for w in wants if _shape_ok(shape, w, dims)), None)
     if match is None:
+        named = dict.fromkeys(w for want in wants for w in want if isinstance(w, str)
+                              and w in dims and _origin(dims, w).startswith("attribute"))
+        why = "".join(f"; {w} = {dims[w]} from {_origin(dims, w)}" for w in named)
         raise _Fail(where, f"shape {shape}", " or ".join(
-            "shape " + _shape_text(w, dims) for w in wants))
+            "shape " + _shape_text(w, dims) for w in wants) + why)
     for n, w in zip(shape, match, strict=True):
         if isinstance(w, str):
-            dims[w] = n
+            _bind(dims, w, n, where)
     arrays.setdefault("__shapes__", {})[name] = shape
     if int(np.prod(shape)) < spec.min_size:
         raise _Fail(where, f"shape {shape}", f"at least {spec.min_size} values")
     if spec.resizable and (ds.chunks is None or not ds.maxshape or ds.maxshape[0] is not None):
         raise _Fail(where, "a fixed-size dataset", "a resizable (chunked) dataset")
-    if not (spec.read or spec.range or spec.finite or spec.increasing):
-        return
+    return ds if (spec.read or spec.range or spec.finite or spec.increasing) else None
+
+
+def _values(ds, name: str, spec: Array, deferred: list, arrays: dict, label: str) -> None:
+    from ._hdf5 import read
+
+    where = f"dataset {ds.name!r}"
     values = read(ds, label)
     if spec.kinds == "str":
         values = np.array([v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)
-                           for v in np.ravel(values)], dtype=object).reshape(shape)
+                           for v in np.ravel(values)], dtype=object).reshape(np.shape(values))
     elif spec.finite and not np.all(np.isfinite(values)):
         raise _Fail(where, "non-finite values (NaN or infinity)", "finite values")
     if spec.increasing and values.size > 1 and not np.all(np.diff(values) > 0):
         raise _Fail(where, "values that are not increasing", "strictly increasing values")
     if spec.range is not None and values.size:
-        lo, hi = values.min(), values.max()
-        deferred.append((where, (lo, hi), spec.range))
+        deferred.append((where, (values.min().item(), values.max().item()), spec.range))
     arrays[name] = values
 
 
@@ -346,6 +358,9 @@ def check(obj, spec: Group, label: str, dims: dict | None = None) -> Checked:
     ------
     BRDFFormatError
         The first field that does not hold what the schema says.
+    BRDFValueError
+        The datasets to read claim more memory than :func:`brdf._hdf5.memory_budget`
+        (every shape is checked first: a bomb of inconsistent shape is a format error).
     """
     dims = {} if dims is None else dims
     deferred: list = []
@@ -354,8 +369,15 @@ def check(obj, spec: Group, label: str, dims: dict | None = None) -> Checked:
     try:
         for name, a in spec.attrs.items():
             attrs[name] = _attr(obj, name, a, dims, deferred)
+        todo = []  # every shape is checked before any value is read
         for name, d in spec.datasets.items():
-            _dataset(obj, name, d, dims, deferred, arrays, label)
+            ds = _dataset(obj, name, d, dims, arrays)
+            if ds is not None:
+                todo.append((ds, name, d))
+        total = sum(int(np.prod(ds.shape or ())) * ds.dtype.itemsize for ds, _, _ in todo)
+        require_memory(total, "file", label.strip("'\""))
+        for ds, name, d in todo:
+            _values(ds, name, d, deferred, arrays, label)
         for where, value, (lo, hi) in deferred:
             lo_v, hi_v = _bound(lo, dims), _bound(hi, dims)
             vals = value if isinstance(value, tuple) else (value, value)
@@ -371,4 +393,4 @@ def check(obj, spec: Group, label: str, dims: dict | None = None) -> Checked:
         raise BRDFFormatError(f"file {label}: {exc.where} holds {exc.held}; expected "
                               f"{exc.expected}") from None
     arrays.pop("__shapes__", None)
-    return Checked(dims, attrs, arrays)
+    return Checked({k: v for k, v in dims.items() if k != "__from__"}, attrs, arrays)

@@ -46,7 +46,7 @@ _OBJ = J((dict, type(None)))
 #: the JSON of :meth:`FitResult.to_dict` as :func:`load_result` reads it back
 FIT_DICT = J(dict, keys={
     "model_dict": J(dict, keys={"type": J(str)}), "loss": J(str),
-    "n_values": J(int), "n_samples": J(int),
+    "n_values": J(int), "n_samples": J(int), "labels": J(list, items=J(str), dim="P"),
     "metrics": J(dict, keys={k: _NUM for k in (
         "rmse", "rel_error_mean", "rel_error_median", "max_abs_error", "rms_log", "rms_cbrt",
         "rmse_cosine")}),

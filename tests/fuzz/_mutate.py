@@ -1,5 +1,11 @@
 """Mutations of seed files: bit flips, byte runs, truncation, HDF5 attribute and structure edits.
 
+HDF5 files also get ``shape`` edits (a dataset emptied, made scalar, reshaped, transposed,
+stored as bytes or text), ``bomb`` edits (gzip datasets of a few KiB claiming up to the
+memory budget each, several of them) and, for chain files, ``chainattr`` edits of emcee's
+ensemble attributes (``iteration`` past the stored length or 2**64 - 1, the random state,
+``has_blobs``, ``nwalkers``) and ``chainshape`` edits (a chain that cannot grow).
+
 Every mutation is a pure function of (seed file, kind, integer seed), so a failing case
 is reproduced from its three values (the fuzz tests print them).
 """
@@ -14,10 +20,13 @@ import numpy as np
 HDF5 = ("store", "dataset", "fit", "maps", "chains")
 BYTE_KINDS = ("flip", "flips", "bytes", "zero", "truncate")
 KINDS = {
-    **{k: BYTE_KINDS + ("attr", "attr", "hostile") for k in HDF5},
+    **{k: BYTE_KINDS + ("attr", "attr", "hostile", "shape", "shape", "bomb") for k in HDF5},
     "scan": BYTE_KINDS + ("text", "text"),
     "merl": BYTE_KINDS + ("nonfinite", "nonfinite"),
     "rgl": BYTE_KINDS,
+    # what a resumed `brdf sample` reads: emcee's ensemble groups
+    "resume": ("truncate", "flips", "attr", "chainattr", "chainattr", "chainattr",
+               "chainshape", "shape", "bomb"),
     "exr": BYTE_KINDS,
     "spectral_exr": BYTE_KINDS,
 }
@@ -74,6 +83,14 @@ def mutate(src: Path, dst: Path, kind: str, seed: int) -> str:
         return _attr_edit(dst, rng)
     if kind == "hostile":
         return _hostile_edit(dst, rng)
+    if kind == "shape":
+        return _shape_edit(dst, rng)
+    if kind == "bomb":
+        return _bomb_edit(dst, rng)
+    if kind == "chainattr":
+        return _chain_attr_edit(dst, rng)
+    if kind == "chainshape":
+        return _chain_shape_edit(dst, rng)
     raise ValueError(kind)
 
 
@@ -145,3 +162,148 @@ def _hostile_edit(path: Path, rng) -> str:
             return f"{name}: claims {big}"
         g.create_dataset(leaf, shape=(1 << 31,), dtype="f8")
         return f"{name}: contiguous, claims 16 GiB"
+
+
+def _datasets(f) -> list[str]:
+    import h5py
+
+    out: list[str] = []
+    f.visititems(lambda n, o: out.append(n) if isinstance(o, h5py.Dataset) else None)
+    return out
+
+
+def _replace(f, name: str, **kw) -> None:
+    parent, leaf = name.rsplit("/", 1) if "/" in name else ("", name)
+    g = f[parent] if parent else f
+    del g[leaf]
+    g.create_dataset(leaf, **kw)
+
+
+def _shape_edit(path: Path, rng) -> str:
+    """A dataset of another shape or dtype than its reader expects (values kept plausible)."""
+    import h5py
+
+    with h5py.File(path, "r+") as f:
+        dsets = _datasets(f)
+        if not dsets:
+            return "no dataset"
+        name = dsets[int(rng.integers(len(dsets)))]
+        old = f[name][()]
+        arr = np.asarray(old)
+        choice = int(rng.integers(8))
+        if choice == 0:
+            new, what = np.zeros((0,) + arr.shape[1:], arr.dtype if arr.dtype.kind in "biuf"
+                                 else "f8"), "emptied"
+        elif choice == 1:
+            new, what = (arr.ravel()[0] if arr.size else np.float64(0)), "scalar"
+        elif choice == 2:
+            new, what = arr.reshape(-1), "flattened"
+        elif choice == 3:
+            new, what = (arr.T if arr.ndim > 1 else arr.reshape(-1, 1)), "transposed"
+        elif choice == 4:
+            new, what = np.array([b"\x00\xffbytes"] * max(1, arr.size)).reshape(
+                arr.shape or ()), "bytes"
+        elif choice == 5:
+            new, what = np.concatenate([arr.reshape(-1), arr.reshape(-1)[:1]]) \
+                if arr.size else np.zeros(3), "one value more"
+        elif choice == 6:
+            new, what = (arr.astype("f8") * 1.5 - 7 if arr.dtype.kind in "biuf"
+                         else np.zeros(arr.shape)), "values out of range"
+        else:
+            new, what = np.broadcast_to(arr.reshape(arr.shape + (1,)),
+                                        arr.shape + (2,)).copy(), "an extra axis"
+        _replace(f, name, data=new)
+        return f"{name}: {what} ({arr.shape} -> {np.shape(new)})"
+
+
+def _bomb_edit(path: Path, rng) -> str:
+    """Decompression bombs: gzip datasets of a few KiB claiming huge shapes.
+
+    One dataset claiming 0.6 to 1.9 GiB, or several of 0.4 to 0.9 GiB each (each under the
+    default 2 GiB budget per dataset, together far over it).
+    """
+    import h5py
+
+    with h5py.File(path, "r+") as f:
+        dsets = _datasets(f)
+        if not dsets:
+            return "no dataset"
+        k = 1 if rng.random() < 0.4 else int(rng.integers(2, 6))
+        names = [dsets[int(i)] for i in rng.choice(len(dsets), min(k, len(dsets)),
+                                                    replace=False)]
+        sizes = []
+        for name in names:
+            old = f[name]
+            ndim = max(1, len(old.shape))
+            gib = float(rng.uniform(0.6, 1.9) if k == 1 else rng.uniform(0.4, 0.9))
+            n = int(gib * 2**30 / 8)
+            shape = (n,) if ndim == 1 else (int(n ** 0.5),) * 2 + (1,) * (ndim - 2)
+            chunks = (min(shape[0], 1 << 17),) + tuple(min(s, 64) for s in shape[1:])
+            _replace(f, name, shape=shape, dtype="f8", compression="gzip", chunks=chunks,
+                     fillvalue=0.5)
+            f[name][:1] = 0.5  # one chunk written: the rest are unallocated (fill value)
+            sizes.append(shape)
+        return f"bomb {len(names)} datasets {names[:3]} claiming {sizes[:3]}"
+
+
+def _chain_groups(f) -> list:
+    import h5py
+
+    out = []
+    f.visititems(lambda n, o: out.append(o) if isinstance(o, h5py.Group)
+                 and "chain" in o and "iteration" in o.attrs else None)
+    return out
+
+
+def _chain_attr_edit(path: Path, rng) -> str:
+    """emcee's ensemble attributes edited (what the resumed sampler reads)."""
+    import h5py
+
+    with h5py.File(path, "r+") as f:
+        groups = _chain_groups(f)
+        if not groups:
+            return "no chain group"
+        g = groups[int(rng.integers(len(groups)))]
+        steps = g["chain"].shape[0]
+        edits = [
+            ("iteration", np.uint64(2**64 - 1)), ("iteration", np.int64(steps + 1)),
+            ("iteration", np.int64(-1)), ("iteration", np.float64(3.5)),
+            ("has_blobs", np.bool_(True)), ("has_blobs", "yes"),
+            ("nwalkers", np.int64(3)), ("ndim", np.int64(0)),
+            ("random_state_0", "PCG64"), ("random_state_1", np.arange(10)),
+            ("random_state_1", np.full(624, -1, np.int64)), ("random_state_2", np.int64(10**6)),
+            ("random_state_3", "x"), ("random_state_4", np.float64(np.nan)),
+            ("random_state_9", np.int64(1)), ("random_state_2", None),
+        ]
+        key, value = edits[int(rng.integers(len(edits)))]
+        if value is None:
+            del g.attrs[key]
+            return f"{g.name}: delete {key}"
+        g.attrs[key] = value
+        return f"{g.name}: {key} = {str(value)[:40]}"
+
+
+def _chain_shape_edit(path: Path, rng) -> str:
+    """A chain or log_prob that is not emcee's: fixed-size, another walker count, NaN last."""
+    import h5py
+
+    with h5py.File(path, "r+") as f:
+        groups = _chain_groups(f)
+        if not groups:
+            return "no chain group"
+        g = groups[int(rng.integers(len(groups)))]
+        name = ("chain", "log_prob", "accepted")[int(rng.integers(3))]
+        arr = g[name][()]
+        choice = int(rng.integers(3))
+        full = f"{g.name}/{name}"
+        if choice == 0:
+            _replace(f, full.lstrip("/"), data=arr)  # contiguous: cannot grow on resume
+            return f"{full}: not resizable"
+        if choice == 1:
+            _replace(f, full.lstrip("/"), data=arr[..., :1] if arr.ndim > 1 else arr[:1],
+                     maxshape=(None,) + arr.shape[1:-1] + ((1,) if arr.ndim > 1 else ()))
+            return f"{full}: one walker or dimension"
+        it = int(g.attrs["iteration"])
+        if it > 0 and name != "accepted":
+            g[name][it - 1] = np.nan
+        return f"{full}: NaN at the last step"

@@ -39,12 +39,16 @@ class Worker:
         ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
         return self.proc.stdout.readline() if ready else None
 
-    def run(self, reader: str, path: str | Path) -> dict:
+    def run(self, reader: str, path: str | Path, timeout: float | None = None,
+            **extra: str) -> dict:
+        """Outcome of ``reader`` on ``path`` within ``timeout`` s (default the worker's);
+        ``extra``: more arguments of the reader, e.g. ``data=`` for ``resume``."""
         if self.proc is None or self.proc.poll() is not None:
             self._start()
-        self.proc.stdin.write(json.dumps({"reader": reader, "path": str(path)}) + "\n")
+        req = {"reader": reader, "path": str(path), **{k: str(v) for k, v in extra.items()}}
+        self.proc.stdin.write(json.dumps(req) + "\n")
         self.proc.stdin.flush()
-        line = self._readline(self.timeout)
+        line = self._readline(self.timeout if timeout is None else float(timeout))
         if line:
             ans = json.loads(line)
             if ans["outcome"] == "ok" and ans["nan"]:

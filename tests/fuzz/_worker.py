@@ -83,6 +83,27 @@ def r_chains(p):
     return out
 
 
+def r_posterior(p):
+    """A chain file read back through the public loader (``brdf.io.load``)."""
+    import brdf.io
+
+    post = brdf.io.load(p)
+    return [post.draws, post.rhat]
+
+
+def r_resume(p, data):
+    """``brdf sample`` resumed on the (mutated) chain file for 2 more steps."""
+    from brdf.cli import main
+
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        rc = main(["sample", "--model", "lambert", str(data), "--walkers", "8", "--ensembles",
+                   "2", "--max-steps", "40", "--run", "r", "-o", str(p), "--seed", "3", "-q",
+                   "--more-steps", "2"])
+    if rc == 1:
+        raise _CliUserError()
+    return []
+
+
 def r_exr(p):
     from brdf.render.images import read_exr
 
@@ -158,7 +179,8 @@ def main() -> None:
         req = json.loads(line)
         ans = {"outcome": "ok", "type": None, "nan": False}
         try:
-            arrays = READERS[req["reader"]](req["path"])
+            extra = {k: v for k, v in req.items() if k not in ("reader", "path")}
+            arrays = READERS[req["reader"]](req["path"], **extra)
             ans["nan"] = not _finite(arrays)
         except (BRDFError, _CliUserError) as exc:
             ans.update(outcome="brdf_error", type=type(exc).__name__, msg=str(exc)[:300])
