@@ -301,8 +301,9 @@ def _dataset(obj, name: str, spec: Array, dims: dict, arrays: dict):
     shape = tuple(int(n) for n in (ds.shape or ()))
     match = next((w for w in wants if _shape_ok(shape, w, dims)), None)
     if match is None:
-        named = dict.fromkeys(w for want in wants for w in want if isinstance(w, str)
-                              and w in dims and _origin(dims, w).startswith("attribute"))
+        named = dict.fromkeys(w for want in wants if len(want) == len(shape)
+                              for n, w in zip(shape, want, strict=True)
+                              if isinstance(w, str) and w in dims and dims[w] != n)
         why = "".join(f"; {w} = {dims[w]} from {_origin(dims, w)}" for w in named)
         raise _Fail(where, f"shape {shape}", " or ".join(
             "shape " + _shape_text(w, dims) for w in wants) + why)

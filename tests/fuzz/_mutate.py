@@ -238,10 +238,10 @@ def _bomb_edit(path: Path, rng) -> str:
             gib = float(rng.uniform(0.6, 1.9) if k == 1 else rng.uniform(0.4, 0.9))
             n = int(gib * 2**30 / 8)
             shape = (n,) if ndim == 1 else (int(n ** 0.5),) * 2 + (1,) * (ndim - 2)
-            chunks = (min(shape[0], 1 << 17),) + tuple(min(s, 64) for s in shape[1:])
+            chunks = (1 << 17,) if ndim == 1 else (256, 256) + (1,) * (ndim - 2)
             _replace(f, name, shape=shape, dtype="f8", compression="gzip", chunks=chunks,
                      fillvalue=0.5)
-            f[name][:1] = 0.5  # one chunk written: the rest are unallocated (fill value)
+            f[name][(0,) * ndim] = 0.25  # one chunk stored; the rest read as the fill value
             sizes.append(shape)
         return f"bomb {len(names)} datasets {names[:3]} claiming {sizes[:3]}"
 
