@@ -95,12 +95,13 @@ def r_resume(p, data):
     """``brdf sample`` resumed on the (mutated) chain file for 2 more steps."""
     from brdf.cli import main
 
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
         rc = main(["sample", "--model", "lambert", str(data), "--walkers", "8", "--ensembles",
                    "2", "--max-steps", "40", "--run", "r", "-o", str(p), "--seed", "3", "-q",
                    "--more-steps", "2"])
     if rc == 1:
-        raise _CliUserError()
+        raise _CliUserError(err.getvalue().strip())
     return []
 
 
@@ -141,15 +142,16 @@ def r_scan(p):
 def r_info(p):
     from brdf.cli import main
 
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
         rc = main(["info", p])
     if rc == 1:
-        raise _CliUserError()
+        raise _CliUserError(err.getvalue().strip())
     return []
 
 
 class _CliUserError(Exception):
-    """``brdf info`` printed one line and exited 1."""
+    """The command printed one line (the message) and exited 1."""
 
 
 READERS = {k[2:]: v for k, v in dict(globals()).items() if k.startswith("r_")}

@@ -277,3 +277,31 @@ def test_chain_file_without_saved_run(files, tmp_path):
     with pytest.raises(BRDFKeyError, match="saved runs"):
         brdf.io.load(p)
     assert main(["info", str(p)]) == 0
+
+
+# ------------------------------------------------------------------ decompression bombs
+def test_consistent_bomb_is_refused_before_it_is_read(files, tmp_path):
+    """A fit whose 15 000 labels, theta and (P, P) matrices all agree: each gzip matrix is a
+    few KiB on disk claiming 1.7 GiB (under the per-dataset budget), 3.4 GiB together."""
+    from brdf.errors import BRDFValueError
+
+    n = 15_000
+
+    def bomb(f):
+        g = f["fits/lambert"]
+        d = json.loads(g.attrs["json"])
+        d["labels"] = [f"a{i}" for i in range(n)]
+        g.attrs["json"] = json.dumps(d)
+        for k in ("theta", "stderr"):
+            _replace(f, f"fits/lambert/{k}", np.zeros(n))
+        for k in ("covariance", "correlation"):
+            del g[k]
+            g.create_dataset(k, shape=(n, n), dtype="f8", chunks=(256, 256),
+                             compression="gzip", fillvalue=0.0)
+
+    p = _edit(files, tmp_path, "fit", bomb)
+    assert p.stat().st_size < 1 << 20
+    with pytest.raises(BRDFValueError) as exc:
+        brdf.io.load(p)
+    msg = str(exc.value)
+    assert "\n" not in msg and "memory" in msg and "BRDF_MEMORY_BUDGET" in msg, msg
