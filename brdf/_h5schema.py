@@ -125,7 +125,7 @@ def show(value: Any) -> str:
 
 
 class _Fail(Exception):
-    def __init__(self, where: str, held: str, expected: str):
+    def __init__(self, where: str, held: str | None, expected: str):  # held None: missing
         super().__init__(where)
         self.where, self.held, self.expected = where, held, expected
 
@@ -163,7 +163,7 @@ def _json(value: Any, spec: J, where: str, dims: dict) -> None:
             if key not in value:
                 if sub.optional:
                     continue
-                raise _Fail(f"{where}[{key!r}]", "nothing (missing)", sub.names())
+                raise _Fail(f"{where}[{key!r}]", None, sub.names())
             _json(value[key], sub, f"{where}[{key!r}]", dims)
     if isinstance(value, list):
         if spec.dim is not None:
@@ -195,7 +195,7 @@ def _attr(obj, name: str, spec: Attr, dims: dict, deferred: list) -> Any:
     if not present:
         if spec.optional:
             return None
-        raise _Fail(where, "nothing (missing)", _attr_expected(spec))
+        raise _Fail(where, None, _attr_expected(spec))
     t = spec.type
     if t in (int, float, bool):
         arr = np.asarray(value)
@@ -290,7 +290,7 @@ def _dataset(obj, name: str, spec: Array, dims: dict, arrays: dict):
     if ds is None:
         if spec.optional:
             return None
-        raise _Fail(where, "nothing (missing)", "a dataset")
+        raise _Fail(where, None, "a dataset")
     if not isinstance(ds, h5py.Dataset):
         raise _Fail(where, "a group", "a dataset")
     if not _dtype_ok(ds, spec.kinds):
@@ -391,6 +391,9 @@ def check(obj, spec: Group, label: str, dims: dict | None = None) -> Checked:
                 why = f" (dimension {', '.join(map(repr, names))})" if names else ""
                 raise _Fail(where, held, f"a value from {lo_v} to {hi_v}{why}")
     except _Fail as exc:
+        if exc.held is None:
+            raise BRDFFormatError(f"file {label} is incomplete: missing {exc.where}; expected "
+                                  f"{exc.expected}") from None
         raise BRDFFormatError(f"file {label}: {exc.where} holds {exc.held}; expected "
                               f"{exc.expected}") from None
     arrays.pop("__shapes__", None)

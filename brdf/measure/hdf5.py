@@ -15,12 +15,23 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__, _hdf5
+from .._h5schema import Array, Group, check
 from ..errors import BRDFFormatError
 from ..timestamps import utc_now as _now
 from .dataset import SCHEMA_VERSION, Dataset
 
 __all__ = ["write", "read"]
 
+#: what :func:`read` checks before it reads anything (N samples, L bands): shapes that
+#: agree, and every array together within the memory budget (a gzip bomb is one line)
+SCHEMA = Group(datasets={
+    "wi": Array("f", ("N", 3), read=True), "wo": Array("f", ("N", 3), read=True),
+    "values": Array("f", [("N",), ("N", "L")], read=True),
+    "sigma": Array("f", [("N",), ("N", "L")], like="values", read=True),
+    "flags": Array("biu", [("N",), ("N", "L")], like="values", optional=True, read=True),
+    "wavelengths": Array("f", ("L",), optional=True, read=True),
+    "positions": Array("f", ("N", 2), optional=True, read=True),
+    "exposure": Array("f", ("N",), optional=True, read=True)})
 _ATTR_LIMIT = 60_000  # bytes of JSON kept as an attribute (HDF5 compact attributes: 64 KiB)
 
 
@@ -102,8 +113,11 @@ def read(path: str | os.PathLike) -> Dataset:
 
     label = repr(os.fspath(path))
     with _hdf5.open_untrusted(path, "measurement") as f:
+        checked = check(f, SCHEMA, label).arrays
 
         def get(k, required=False):
+            if k in checked:
+                return checked[k]
             if k not in f:
                 if required:
                     raise BRDFFormatError(f"file {label} is incomplete: missing dataset {k!r}")
