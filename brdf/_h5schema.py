@@ -32,7 +32,9 @@ import numpy as np
 from ._hdf5 import require_memory
 from .errors import BRDFFormatError
 
-__all__ = ["J", "Attr", "Array", "Group", "Checked", "check", "show"]
+__all__ = ["J", "Attr", "Array", "Group", "Checked", "check", "show", "MAX_BANDS"]
+
+MAX_BANDS = 100_000  # a wavelength axis longer than this is not a toolkit file's
 
 _NONE = type(None)
 _NAMES = {dict: "an object", list: "a list", str: "a string", int: "an integer",
@@ -90,6 +92,7 @@ class Array:
     read: bool = False  # return the values in Checked.arrays
     like: str | None = None  # the same shape as this sibling dataset
     min_size: int = 0
+    max_size: int | None = None  # e.g. a band axis: far fewer values than any budget allows
 
 
 @dataclass(frozen=True)
@@ -313,6 +316,8 @@ def _dataset(obj, name: str, spec: Array, dims: dict, arrays: dict):
     arrays.setdefault("__shapes__", {})[name] = shape
     if int(np.prod(shape)) < spec.min_size:
         raise _Fail(where, f"shape {shape}", f"at least {spec.min_size} values")
+    if spec.max_size is not None and int(np.prod(shape)) > spec.max_size:
+        raise _Fail(where, f"shape {shape}", f"at most {spec.max_size} values")
     if spec.resizable and (ds.chunks is None or not ds.maxshape or ds.maxshape[0] is not None):
         raise _Fail(where, "a fixed-size dataset", "a resizable (chunked) dataset")
     return ds if (spec.read or spec.range or spec.finite or spec.increasing) else None

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import _hdf5
 from .._atomic import file_lock
-from .._h5schema import Array, Attr, Group, J, check
+from .._h5schema import MAX_BANDS, Array, Attr, Group, J, check
 from .._json import to_jsonable
 from ..errors import BRDFFormatError, BRDFKeyError, BRDFValueError
 
@@ -47,6 +47,7 @@ _OBJ = J((dict, type(None)))
 FIT_DICT = J(dict, keys={
     "model_dict": J(dict, keys={"type": J(str)}), "loss": J(str),
     "n_values": J(int), "n_samples": J(int), "labels": J(list, items=J(str), dim="P"),
+    "wavelengths": J((list, type(None)), items=J(float), dim="L", optional=True),
     "metrics": J(dict, keys={k: _NUM for k in (
         "rmse", "rel_error_mean", "rel_error_median", "max_abs_error", "rms_log", "rms_cbrt",
         "rmse_cosine")}),
@@ -69,7 +70,7 @@ FIT_GROUP = Group(
               "correlation": Array("f", ("P", "P"), read=True),
               "stderr": Array("f", ("P",), optional=True),
               "wavelengths": Array("f", ("L",), optional=True, read=True, finite=True,
-                                   range=(1.0, 1e6), increasing=True)},
+                                   range=(1.0, 1e6), increasing=True, max_size=MAX_BANDS)},
 )
 
 

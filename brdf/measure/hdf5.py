@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__, _hdf5
-from .._h5schema import Array, Group, check
+from .._h5schema import MAX_BANDS, Array, Group, check
 from ..errors import BRDFFormatError
 from ..timestamps import utc_now as _now
 from .dataset import SCHEMA_VERSION, Dataset
@@ -29,7 +29,7 @@ SCHEMA = Group(datasets={
     "values": Array("f", [("N",), ("N", "L")], read=True),
     "sigma": Array("f", [("N",), ("N", "L")], like="values", read=True),
     "flags": Array("biu", [("N",), ("N", "L")], like="values", optional=True, read=True),
-    "wavelengths": Array("f", ("L",), optional=True, read=True),
+    "wavelengths": Array("f", ("L",), optional=True, read=True, max_size=MAX_BANDS),
     "positions": Array("f", ("N", 2), optional=True, read=True),
     "exposure": Array("f", ("N",), optional=True, read=True)})
 _ATTR_LIMIT = 60_000  # bytes of JSON kept as an attribute (HDF5 compact attributes: 64 KiB)

@@ -29,8 +29,9 @@ saved posterior against :data:`POSTERIOR_SCHEMA`, so emcee is never handed a fil
 fail on with its own traceback (or, for a random state it cannot set, silently ignore).
 :func:`read_chains` reads a saved run back as the :class:`~.posterior.Posterior`;
 :func:`describe_chains` lists the runs.  A writing backend holds
-:func:`brdf._atomic.file_lock` on the file until :meth:`BufferedHDFBackend.release` (or its collection), so a second
-process writing the same file waits :data:`WRITER_WAIT` seconds, then gets one line.
+:func:`brdf._atomic.file_lock` on the file until :meth:`BufferedHDFBackend.release`
+(or its collection), so a second process writing the same file waits
+:data:`WRITER_WAIT` seconds, then gets one line.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ import numpy as np
 
 from ... import _hdf5
 from ..._atomic import file_lock
-from ..._h5schema import Array, Attr, Group, J, check
+from ..._h5schema import MAX_BANDS, Array, Attr, Group, J, check
 from ...errors import BRDFFormatError, BRDFKeyError
 from ..result import FIT_DICT, rebuild
 
@@ -101,14 +102,15 @@ POSTERIOR_SCHEMA = Group(
               "start_theta": Array("f", ("P",), read=True),
               "start_covariance": Array("f", ("P", "P"), read=True),
               "start_correlation": Array("f", ("P", "P"), read=True),
-              "start_wavelengths": Array("f", ("Ls",), optional=True, read=True, finite=True,
-                                         increasing=True, range=(1.0, 1e6)),
+              "start_wavelengths": Array("f", ("L",), optional=True, read=True, finite=True,
+                                         increasing=True, range=(1.0, 1e6),
+                                         max_size=MAX_BANDS),
               "wi": Array("f", ("N", 3), finite=True), "wo": Array("f", ("N", 3), finite=True),
               "values": Array("f", [("N",), ("N", "L")]),
               "mask": Array("biu", [("N",), ("N", "L")], like="values"),
               "sigma": Array("f", [("N",), ("N", "L")], like="values", optional=True),
               "wavelengths": Array("f", ("L",), optional=True, finite=True, increasing=True,
-                                   range=(1.0, 1e6)),
+                                   range=(1.0, 1e6), max_size=MAX_BANDS),
               "chains": Array("f", ("E", "n", "d"), optional=True)},
 )
 _ENSEMBLE = re.compile(r"ensemble_[0-9]+")

@@ -51,7 +51,7 @@ import numpy as np
 
 from ... import _hdf5
 from ..._atomic import file_lock
-from ..._h5schema import Array, Attr, Group, J, check
+from ..._h5schema import MAX_BANDS, Array, Attr, Group, J, check
 from ...errors import BRDFFormatError, BRDFKeyError, BRDFValueError
 from ...timestamps import utc_now as _now
 
@@ -105,7 +105,7 @@ MAPS_SCHEMA = Group(
     datasets={"x": Array("f", ("nx",), read=True, finite=True, increasing=True, min_size=1),
               "y": Array("f", ("ny",), read=True, finite=True, increasing=True, min_size=1),
               "wavelengths": Array("f", ("L",), optional=True, read=True, finite=True,
-                                   increasing=True, range=(1.0, 1e6)),
+                                   increasing=True, range=(1.0, 1e6), max_size=MAX_BANDS),
               **{k: _field(d, per, ("nx", "ny")) for k, (d, _, per) in FIELDS.items()},
               "has_data": Array("biu", ("nx", "ny"), read=True, range=(0, 1)),
               "done": Array("biu", ("n_blocks",), read=True, range=(0, 1))},
