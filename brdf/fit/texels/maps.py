@@ -43,7 +43,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -120,6 +120,11 @@ MCMC_SCHEMA = Group(
                  for k, (d, _, per) in MCMC_FIELDS.items()},
               "done": Array("biu", ("M",), read=True, range=(0, 1))},
 )
+#: the same checks without reading the per-texel arrays (what resuming a large run reads)
+_MAPS_META = Group(attrs=MAPS_SCHEMA.attrs, datasets={
+    k: v if k in ("x", "y", "wavelengths", "done") else
+    replace(v, read=False, range=None, finite=False, increasing=False)
+    for k, v in MAPS_SCHEMA.datasets.items()})
 _UNITS = {"cost": "loss units", "rmse": "sr^-1", "fit_seconds": "s", "params": "natural",
           "stderr": "natural"}
 
@@ -218,11 +223,14 @@ def _open(path: Path, mode: str):
     return _hdf5.open_untrusted(path, "texel-maps", mode=mode)
 
 
-def _checked(f, path: Path):
+def _checked(f, path: Path, arrays: bool = True):
     """The file checked against :data:`MAPS_SCHEMA` (and :data:`MCMC_SCHEMA`), and the
-    block arithmetic: ``n_blocks`` blocks of ``block`` texels cover the grid."""
+    block arithmetic: ``n_blocks`` blocks of ``block`` texels cover the grid.  Without
+    ``arrays`` the per-texel arrays' shapes and dtypes are checked, not their values."""
+    import h5py
+
     label = repr(str(path))
-    c = check(f, MAPS_SCHEMA, label)
+    c = check(f, MAPS_SCHEMA if arrays else _MAPS_META, label)
     nx, ny = c.dims["nx"], c.dims["ny"]
     block, n_blocks = c.attrs["block"], c.attrs["n_blocks"]
     if n_blocks != -(-(nx * ny) // block):
@@ -235,8 +243,6 @@ def _checked(f, path: Path):
                               f"expected the {named.size} the per-band labels name")
     mc = None
     if "mcmc" in f:
-        import h5py
-
         if not isinstance(f["mcmc"], h5py.Group):
             raise BRDFFormatError(f"file {label}: /mcmc is a dataset; expected a group")
         mc = check(f["mcmc"], MCMC_SCHEMA, label)
@@ -244,7 +250,7 @@ def _checked(f, path: Path):
         if t.size and (t[:, 0].max() >= nx or t[:, 1].max() >= ny):
             raise BRDFFormatError(f"file {label}: dataset '/mcmc/texels' holds a texel outside "
                                   f"the {nx} x {ny} grid; expected indices inside it")
-    if "errors" in f and not isinstance(f["errors"], __import__("h5py").Group):
+    if "errors" in f and not isinstance(f["errors"], h5py.Group):
         raise BRDFFormatError(f"file {label}: /errors is a dataset; expected a group")
     return c, mc
 
@@ -273,7 +279,7 @@ def read_meta(path: str | os.PathLike) -> dict:
     """
     path = Path(path)
     with _open(path, "r") as f:
-        c, _ = _checked(f, path)
+        c, _ = _checked(f, path, arrays=False)
         meta = {k: _decode(k, v) for k, v in f.attrs.items()}
         meta.update(c.attrs)
         meta.update(x=c.arrays["x"], y=c.arrays["y"], done=c.arrays["done"].astype(bool))
@@ -311,7 +317,7 @@ class MapsWriter:
             self._lock.close()
             raise
         try:
-            c, _ = _checked(self._f, self.path)
+            c, _ = _checked(self._f, self.path, arrays=False)
         except BaseException:
             self.close()
             raise
