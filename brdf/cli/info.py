@@ -91,7 +91,10 @@ def _fits(path: str) -> tuple[str, dict]:
 
 def _maps(m) -> tuple[str, dict]:
     s = m.summary()
-    return (f"per-texel maps of {m.model.get('type')}: {s['nx']} x {s['ny']} texels, "
+    wl = m.meta.get("wavelengths")
+    s["wavelengths"] = None if wl is None else [float(v) for v in wl]
+    bands = "" if wl is None else f", {len(wl)} bands {wl[0]:g}-{wl[-1]:g} nm"
+    return (f"per-texel maps of {m.model.get('type')}: {s['nx']} x {s['ny']} texels{bands}, "
             f"{s['fitted']} fitted, {s['converged']} converged", s)
 
 
