@@ -143,7 +143,7 @@ FORMATS: dict[str, Format] = {
             "chains",
             "chain file of `brdf sample` (HDF5)",
             "chains",
-            "brdf.fit.bayes.posterior:Posterior.load",
+            "brdf.fit.bayes.chains:read_chains",
             hdf5_kind="chains",
         ),
     )

@@ -1,7 +1,8 @@
 """``brdf info FILE``: what a BRDF file holds, in any format the toolkit reads.
 
 Store tables (axes, sizes, symmetry, provenance), measurement datasets (samples,
-bands, ground truth), RGL ``.bsdf``, MERL ``.binary`` and goniometer text scans;
+bands, ground truth), fit results, per-texel maps, chain files (runs, ensembles, steps,
+verdict), RGL ``.bsdf``, MERL ``.binary`` and goniometer text scans;
 the format is recognised by :func:`brdf.formats.detect`.
 """
 
@@ -69,13 +70,10 @@ def _merl(m) -> tuple[str, dict]:
 
 
 def _fits(path: str) -> tuple[str, dict]:
-    import h5py
+    from ..fit.result import chosen_fit, fit_names, load_result, verdict_text
 
-    from ..fit.result import load_result, verdict_text
-
-    with h5py.File(path, "r") as f:
-        names = sorted(f.get("fits", {}))
-        chosen = f["fits"].attrs.get("chosen") if "fits" in f else None
+    names = fit_names(path)
+    chosen = chosen_fit(path)
     rows = []
     for n in names:
         r = load_result(path, n)
@@ -96,8 +94,36 @@ def _fits(path: str) -> tuple[str, dict]:
 
 def _maps(m) -> tuple[str, dict]:
     s = m.summary()
-    return (f"per-texel maps of {m.model.get('type')}: {s['nx']} x {s['ny']} texels, "
+    wl = m.meta.get("wavelengths")
+    s["wavelengths"] = None if wl is None else [float(v) for v in wl]
+    bands = "" if wl is None else f", {len(wl)} bands {wl[0]:g}-{wl[-1]:g} nm"
+    return (f"per-texel maps of {m.model.get('type')}: {s['nx']} x {s['ny']} texels{bands}, "
             f"{s['fitted']} fitted, {s['converged']} converged", s)
+
+
+def _chains(path: str) -> tuple[str, dict]:
+    from ..fit.bayes.chains import describe_chains
+
+    runs = describe_chains(path)
+    rows = []
+    for name, r in runs.items():
+        ens, summ = r["ensembles"], r["summary"] or {}
+        rows.append({"run": name, "ensembles": len(ens),
+                     "walkers": ens[0]["nwalkers"] if ens else None,
+                     "dims": ens[0]["ndim"] if ens else None,
+                     "steps": min((e["iteration"] for e in ens), default=0),
+                     "saved": r["posterior"], "converged": summ.get("converged"),
+                     "reason": summ.get("reason")})
+
+    def state(r):
+        if r["converged"] is None:
+            return "not finished"
+        return "converged" if r["converged"] else "NOT CONVERGED"
+
+    text = f"chain file: {len(rows)} run(s): " + "; ".join(
+        f"{r['run']} ({r['ensembles']} ensembles x {r['walkers']} walkers, {r['steps']} steps, "
+        f"{state(r)})" for r in rows)
+    return text, {"runs": rows}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -117,8 +143,7 @@ def run(args: argparse.Namespace) -> int:
     elif kind == "fit":
         text, info = _fits(args.file)
     elif kind == "chains":
-        raise BRDFFormatError(f"{args.file}: a chain file of `brdf sample`; brdf info does not "
-                              "describe chain files (Posterior.load reads one)")
+        text, info = _chains(args.file)
     else:
         obj = formats.open_file(args.file, kind)
         text, info = {"rgl": _rgl, "merl": _merl, "maps": _maps}.get(kind, _dataset)(obj)

@@ -55,9 +55,10 @@ def load(path: str | os.PathLike, format: str | None = None):
     object
         :class:`~brdf.io.rgl.RGLMaterial`, :class:`~brdf.io.merl.MERLMaterial`,
         a :class:`brdf.measure.Dataset` (scans, measurement HDF5), a
-        :class:`brdf.store.Table` (store HDF5), a :class:`brdf.fit.FitResult`, texel maps
-        or a saved :class:`brdf.fit.bayes.Posterior` (chains): the reader the format
-        registry (:mod:`brdf.formats`) names.
+        :class:`brdf.store.Table` (store HDF5), a :class:`brdf.fit.FitResult` (fit
+        results), :class:`brdf.fit.texels.maps.TexelMaps` (per-texel maps) or a
+        :class:`brdf.fit.bayes.Posterior` (chain file: its only saved run,
+        :func:`brdf.fit.bayes.chains.read_chains`).
 
     Raises
     ------

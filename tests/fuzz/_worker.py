@@ -83,6 +83,28 @@ def r_chains(p):
     return out
 
 
+def r_posterior(p):
+    """A chain file read back through the public loader (``brdf.io.load``)."""
+    import brdf.io
+
+    post = brdf.io.load(p)
+    return [post.draws, post.rhat]
+
+
+def r_resume(p, data):
+    """``brdf sample`` resumed on the (mutated) chain file for 2 more steps."""
+    from brdf.cli import main
+
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        rc = main(["sample", "--model", "lambert", str(data), "--walkers", "8", "--ensembles",
+                   "2", "--max-steps", "40", "--run", "r", "-o", str(p), "--seed", "3", "-q",
+                   "--more-steps", "2"])
+    if rc == 1:
+        raise _CliUserError(err.getvalue().strip())
+    return []
+
+
 def r_exr(p):
     from brdf.render.images import read_exr
 
@@ -120,10 +142,11 @@ def r_scan(p):
 def r_info(p):
     from brdf.cli import main
 
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
         rc = main(["info", p])
     if rc == 1:
-        raise _CliUserError()
+        raise _CliUserError(err.getvalue().strip())
     return []
 
 
@@ -147,7 +170,7 @@ def r_cli(p):
 
 
 class _CliUserError(Exception):
-    """``brdf CMD`` printed one line and exited 1."""
+    """The command printed one line (the message) and exited 1."""
 
 
 READERS = {k[2:]: v for k, v in dict(globals()).items() if k.startswith("r_")}
@@ -178,7 +201,8 @@ def main() -> None:
         req = json.loads(line)
         ans = {"outcome": "ok", "type": None, "nan": False}
         try:
-            arrays = READERS[req["reader"]](req["path"])
+            extra = {k: v for k, v in req.items() if k not in ("reader", "path")}
+            arrays = READERS[req["reader"]](req["path"], **extra)
             ans["nan"] = not _finite(arrays)
         except (BRDFError, _CliUserError) as exc:
             ans.update(outcome="brdf_error", type=type(exc).__name__, msg=str(exc)[:300])
