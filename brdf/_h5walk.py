@@ -211,7 +211,8 @@ def walk(f, budget: int, size: int) -> dict:
             if claimed_total > budget:
                 raise Refusal(f"its datasets claim {claimed_total} bytes "
                               f"({claimed_total / 2**30:.3g} GiB) in all (counted up to {where}), "
-                              f"more than the memory budget of {budget / 2**30:.3g} GiB")
+                              f"more than the memory budget of {budget / 2**30:.3g} GiB "
+                              "(BRDF_MEMORY_BUDGET)")
         finally:
             oid.close()
     del h5py

@@ -280,10 +280,14 @@ def test_chain_file_without_saved_run(files, tmp_path):
 
 
 # ------------------------------------------------------------------ decompression bombs
-def test_consistent_bomb_is_refused_before_it_is_read(files, tmp_path):
+def test_consistent_bomb_is_refused_before_it_is_read(files, tmp_path, monkeypatch):
     """A fit whose 15 000 labels, theta and (P, P) matrices all agree: each gzip matrix is a
-    few KiB on disk claiming 1.7 GiB (under the per-dataset budget), 3.4 GiB together."""
+    few KiB on disk claiming 1.7 GiB (under a 2 GiB budget), 3.4 GiB together."""
     from brdf.errors import BRDFValueError
+
+    # the default budget is a quarter of this machine's memory: pin it so the sum, not each
+    # array, is what exceeds it
+    monkeypatch.setenv("BRDF_MEMORY_BUDGET", "2GiB")
 
     n = 15_000
 
@@ -301,7 +305,9 @@ def test_consistent_bomb_is_refused_before_it_is_read(files, tmp_path):
 
     p = _edit(files, tmp_path, "fit", bomb)
     assert p.stat().st_size < 1 << 20
-    with pytest.raises(BRDFValueError) as exc:
+    # refused by the file walk's sum over the file (a BRDFFormatError) or, where the walk
+    # let it through, by the schema check's sum over the arrays it will read (BRDFValueError)
+    with pytest.raises((BRDFValueError, BRDFFormatError)) as exc:
         brdf.io.load(p)
     msg = str(exc.value)
     assert "\n" not in msg and "memory" in msg and "BRDF_MEMORY_BUDGET" in msg, msg
