@@ -7,10 +7,11 @@ has ``params``, ``values``, ``eval``, ``eval_pointwise``, ``albedo``,
 See docs/models.md.
 """
 
-from . import ashikhmin, compound, diffuse, lafortune, microfacet, phong, ward  # noqa: F401
+from . import abc, ashikhmin, compound, diffuse, lafortune, microfacet, phong, sgd, ward  # noqa: F401
 from .base import Model
 from .params import Param, SampledSpectrum
+from .published_fits import published, published_names, published_parameters
 from .registry import available, create, from_dict, model_class, register
 
 __all__ = ["Model", "Param", "SampledSpectrum", "available", "create", "from_dict", "model_class",
-           "register"]
+           "published", "published_names", "published_parameters", "register"]
