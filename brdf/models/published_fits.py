@@ -166,5 +166,6 @@ def published(model: str, material: str, path: str | os.PathLike | None = None):
     from ..materials.rgb import CHANNELS, DEFAULT_SPACE
 
     m = create(model, **published_parameters(model, material, path))
+    canonical = _table(model, str(fits_dir(path)))[1].get(material, material)
     return FittedMaterial(m, channels=CHANNELS, colour_space=DEFAULT_SPACE,
-                          name=f"{model}:{material}", source=FILES[model])
+                          name=f"{model}:{canonical}", source=FILES[model])

@@ -259,6 +259,7 @@ def test_loader_errors(fits, tmp_path):
     with pytest.raises(BRDFFileNotFoundError, match="published MERL fits were not found"):
         models.published("abc", "gold-metallic-paint", tmp_path / "nowhere")
     # SGD's otherName is accepted and gives the same parameters
+    assert models.published("sgd", "metallic-gold", fits).name == "sgd:gold-metallic-paint"
     assert (published_parameters("sgd", "metallic-gold", fits)
             == published_parameters("sgd", "gold-metallic-paint", fits))
 
