@@ -105,7 +105,8 @@ FORMATS: dict[str, Format] = {
             "material",
             "brdf.io.rgl:read_rgl",
             magic=b"tensor_file\0",
-        ),  # brdf.io.tensor_file.MAGIC
+            suffixes=(".bsdf",),
+        ),  # brdf.io.tensor_file.MAGIC; brdf.io.rgl_writer writes it
         Format(
             "merl",
             "MERL .binary",

@@ -22,7 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "Mitsuba; an RGL, MERL or scan file for .h5/.binary")
     parser.add_argument("output", metavar="OUT",
                         help="output file: .xml or .json (Mitsuba 3), .h5 (store table / "
-                             "dataset), .binary (MERL)")
+                             "dataset), .binary (MERL), .bsdf (RGL, any isotropic "
+                             "material)")
     parser.add_argument("--grid", choices=("half_diff", "isotropic"), default="half_diff",
                         help="RGL -> store: theta_h/theta_d/phi_d (default) or "
                              "theta_i/theta_o/phi_d axes")
@@ -47,6 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Mitsuba .xml: write the <bsdf> alone (in a <scene>, for an "
                              "<include>) instead of a scene that renders as it is (the "
                              "material on a sphere under a light, a camera)")
+    parser.add_argument("--channels", choices=("rgb",), default="rgb",
+                        help="RGL .bsdf output: the colour fields written (rgb)")
     parser.add_argument("--approximate", action="store_true",
                         help="accepted for compatibility: approximations are the default now")
     add_json_flag(parser)
@@ -62,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
     rep = convert(args.input, args.output, strict=args.strict, grid=args.grid,
                   n_theta=args.n_theta, n_phi=args.n_phi, theta_max_deg=args.theta_max,
                   unmeasured=args.unmeasured, progress=False if args.quiet else None,
-                  variant=args.variant, bsdf_only=args.bsdf_only)
+                  variant=args.variant, bsdf_only=args.bsdf_only,
+                  channels=args.channels)
     if rep.get("kind") == "mitsuba":
         err = rep.get("error_vs_mitsuba") or {}
         how = "exact" if rep["exact"] else "APPROXIMATE: " + "; ".join(rep["approximations"])
@@ -76,6 +80,13 @@ def run(args: argparse.Namespace) -> int:
                 "dict": f"the Mitsuba 3 {rep['plugin']} BSDF dict to {args.output} ("}
         sep = "; " if rep["scene"] == "render" else ""
         summary = f"wrote {what[rep['scene']]}{sep}{how}){meas}"
+    elif rep.get("kind") == "rgl":
+        e = rep.get("resampling_error")
+        err = (f"; resampling error of f_r cos(theta_o) at {e['n']} random pairs: median "
+               f"{e['median']:.2g}, p99 {e['p99']:.2g}" if e else "")
+        fields = ", ".join(f"{k} {'x'.join(map(str, s))}" for k, s in rep["fields"].items())
+        summary = (f"wrote the RGL .bsdf {args.output} ({rep['channels']}, {rep['bytes']} "
+                   f"bytes: {fields}){err}")
     else:
         extra = ""
         if "resampling_error" in rep:

@@ -13,6 +13,9 @@ RGL ``.bsdf``                            ``.h5`` store table resampled on a regu
                                          (RGB: one table with a channel axis); ``.binary``
 MERL ``.binary``                         ``.h5`` store table on the MERL grid; ``.binary``
 text scans                               ``.h5`` measurement dataset
+any isotropic grey or RGB material       ``.bsdf`` RGL file (Dupuy & Jakob 2018) that
+(model spec, fit, store table, RGL,      Mitsuba 3's ``measured`` renders
+MERL)                                    (:mod:`brdf.io.rgl_writer`)
 =======================================  ==================================================
 """
 
@@ -30,14 +33,17 @@ from ..errors import BRDFValueError, BRDFWarning
 
 __all__ = ["convert", "OUT_SUFFIXES"]
 
-OUT_SUFFIXES = (".xml", ".json", ".h5", ".hdf5", ".binary")
+OUT_SUFFIXES = (".xml", ".json", ".h5", ".hdf5", ".binary", ".bsdf")
+#: what ``channels`` takes for a ``.bsdf`` output
+BSDF_CHANNELS = ("rgb",)
 
 
 def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = False,
             grid: str = "half_diff", n_theta: int = 45, n_phi: int = 90,
             theta_max_deg: float = 88.0, unmeasured: str = "keep",
             progress: bool | None = None, measure_error: bool = True,
-            variant: str | None = None, bsdf_only: bool = False) -> dict:
+            variant: str | None = None, bsdf_only: bool = False,
+            channels: str = "rgb") -> dict:
     """Convert ``src`` into ``dst`` (format chosen by ``dst``'s suffix); returns a report.
 
     ``variant`` (Mitsuba outputs) is the Mitsuba 3 variant the file is for: a spectral one
@@ -47,6 +53,9 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = Fa
     a camera: :func:`brdf.io.mitsuba_export.to_mitsuba_xml` ``render=True``; the report's
     ``"scene"`` is ``"render"``); ``bsdf_only`` writes the ``<bsdf>`` alone in its
     ``<scene>`` (``"scene": "bsdf"``).  A ``.json`` is the BSDF's ``load_dict`` dict.
+    A ``.bsdf`` is an RGL file of ``channels`` (``"rgb"``) built from any isotropic
+    material (:func:`brdf.io.rgl_writer.write_rgl`); the report's ``resampling_error``
+    is measured at 10^4 random pairs against the source (``measure_error``).
 
     Raises
     ------
@@ -60,7 +69,9 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = Fa
         raise BRDFValueError(f"OUT must end in {', '.join(OUT_SUFFIXES)}; got {dst.name!r}")
     start = time.perf_counter()
     report: dict = {"input": str(src), "output": str(dst)}
-    if suffix in (".xml", ".json"):
+    if suffix == ".bsdf":
+        report.update(_to_rgl(src, dst, channels, measure_error))
+    elif suffix in (".xml", ".json"):
         report.update(_to_mitsuba(src, dst, suffix, strict, measure_error, variant, bsdf_only))
     else:
         report.update(_to_data(Path(src), dst, suffix, grid, n_theta, n_phi, theta_max_deg,
@@ -104,6 +115,24 @@ def _to_mitsuba(src, dst: Path, suffix: str, strict: bool, measure_error: bool,
            "scene": "dict" if suffix == ".json" else "bsdf" if bsdf_only else "render"}
     if measure_error:
         out["error_vs_mitsuba"] = export_error(material, d, variant=check)
+    return out
+
+
+def _to_rgl(src, dst: Path, channels: str, measure_error: bool) -> dict:
+    from ..materials import load
+    from .rgl import read_rgl
+    from .rgl_writer import resampling_error, write_rgl
+
+    if channels not in BSDF_CHANNELS:
+        raise BRDFValueError(
+            f"channels must be one of {BSDF_CHANNELS} for a .bsdf output; got {channels!r}")
+    material = load(src, what="IN")
+    fields = write_rgl(dst, material)
+    out: dict = {"kind": "rgl", "channels": channels, "written": [str(dst)],
+                 "fields": {k: list(v.shape) for k, v in fields.items()},
+                 "bytes": int(dst.stat().st_size)}
+    if measure_error:
+        out["resampling_error"] = resampling_error(material, read_rgl(dst))
     return out
 
 
