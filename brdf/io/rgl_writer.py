@@ -54,6 +54,8 @@ _HALF_PI = 0.5 * np.pi
 _REC709_Y = np.array([0.2126, 0.7152, 0.0722])  # linear sRGB -> luminance Y
 _Z_MIN = 2e-3  # directions are evaluated with cos θ >= this (the material is 0 at grazing)
 _TINY = 1e-30
+#: the stored NDF is floored at this fraction of its peak (see rgl_fields)
+NDF_FLOOR = 1e-4
 
 
 def _theta2u(theta):
@@ -68,7 +70,8 @@ def _rgb_eval(material, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
     if v.shape != (wi.shape[0], 3):
         raise BRDFValueError(
             f"material must evaluate to RGB (N, 3) or grey (N,) values for an RGB .bsdf; "
-            f"{type(material).__name__}.eval gives shape {v.shape[1:] or '()'} per pair")
+            f"{type(material).__name__}.eval gives shape {v.shape[1:] or '()'} per pair"
+        )
     return v
 
 
@@ -119,8 +122,38 @@ def _check_int(value, name: str, lo: int) -> int:
     return int(value)
 
 
-def rgl_fields(material, *, n_theta_i: int = 8, ndf_res: int = 128, vndf_res: int = 128,
-               sample_res: int = 32, description: str | None = None) -> dict:
+def _ndf_from_material(material, ndf_res: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``ndf`` and ``sigma`` fields (2, ndf_res) from the material's retro-reflection."""
+    # 1. retro-reflection -> NDF (power iteration, the paper's eigenproblem)
+    nodes = default_nodes(ndf_res)
+    w_retro = np.stack([np.sin(nodes), np.zeros_like(nodes), np.cos(nodes)], axis=1)
+    retro = _rgb_eval(material, _clamp_up(w_retro), _clamp_up(w_retro)) @ _REC709_Y
+    retro = np.maximum(np.nan_to_num(retro, nan=0.0, posinf=0.0), 0.0)
+    if not np.any(retro[:-1] > 0):
+        raise BRDFValueError(
+            f"material {describe(repr(material), 60)} has no retro-reflection "
+            "(f_r(w, w) = 0 at every elevation): the NDF cannot be derived from it"
+        )
+    ndf, _ = ndf_from_retroreflection(nodes, retro, shadowing="retro", theta_max=float(nodes[-2]))
+    # D is floored at NDF_FLOOR x its peak: rgb = f cos 4σ / D at a sample whose normal
+    # lies in a ~0 tail would be huge, and the bilinear blend with its neighbours explodes
+    d_row = np.maximum(ndf.values[:, 0], NDF_FLOOR * ndf.values[:, 0].max()).astype(np.float32)
+    s_row = ndf.sigma(nodes)[:, 0].astype(np.float32)  # 2. projected area, same nodes
+    ndf_field = np.stack([d_row, d_row])
+    sigma_field = np.stack([s_row, s_row])
+    return ndf_field, sigma_field
+
+
+def rgl_fields(
+    material,
+    *,
+    n_theta_i: int = 8,
+    ndf_res: int = 128,
+    vndf_res: int = 128,
+    sample_res: int = 32,
+    description: str | None = None,
+    ndf_source: str = "auto",
+) -> dict:
     """The fields of an isotropic RGB RGL file for ``material`` (see the module docstring).
 
     Parameters
@@ -138,6 +171,10 @@ def rgl_fields(material, *, n_theta_i: int = 8, ndf_res: int = 128, vndf_res: in
         Side of each ``luminance`` / ``rgb`` table: the warped grid (>= 2).
     description : str, optional
         Stored in ``description`` (default: the material's repr).
+    ndf_source : {"auto", "retro"}
+        ``"retro"``: D by power iteration on the material's retro-reflection;
+        ``"auto"`` (default): the same, except that an RGL material (re-encoding) keeps
+        its own ``ndf`` and ``sigma`` fields.
 
     Returns
     -------
@@ -157,32 +194,28 @@ def rgl_fields(material, *, n_theta_i: int = 8, ndf_res: int = 128, vndf_res: in
         raise BRDFValueError(
             f"material {describe(repr(material), 60)} is "
             f"{'anisotropic' if not traits.isotropic else 'spatially varying'}; the .bsdf "
-            "writer builds isotropic files of uniform materials only")
+            "writer builds isotropic files of uniform materials only"
+        )
     if traits.is_spectral:
         raise BRDFValueError(
             f"material {describe(repr(material), 60)} is spectral; channels='rgb' needs a "
-            "grey or RGB material (the spectral .bsdf writer is not available yet)")
+            "grey or RGB material (the spectral .bsdf writer is not available yet)"
+        )
+    if ndf_source not in ("auto", "retro"):
+        raise BRDFValueError(f"ndf_source must be 'auto' or 'retro'; got {ndf_source!r}")
     n_theta_i = _check_int(n_theta_i, "n_theta_i", 2)
     ndf_res = _check_int(ndf_res, "ndf_res", 4)
     vndf_res = _check_int(vndf_res, "vndf_res", 2)
     sample_res = _check_int(sample_res, "sample_res", 2)
 
-    # 1. retro-reflection -> NDF (power iteration, the paper's eigenproblem)
-    nodes = default_nodes(ndf_res)
-    w_retro = np.stack([np.sin(nodes), np.zeros_like(nodes), np.cos(nodes)], axis=1)
-    retro = _rgb_eval(material, _clamp_up(w_retro), _clamp_up(w_retro)) @ _REC709_Y
-    retro = np.maximum(np.nan_to_num(retro, nan=0.0, posinf=0.0), 0.0)
-    if not np.any(retro[:-1] > 0):
-        raise BRDFValueError(
-            f"material {describe(repr(material), 60)} has no retro-reflection "
-            "(f_r(w, w) = 0 at every elevation): the NDF cannot be derived from it")
-    ndf, _ = ndf_from_retroreflection(nodes, retro, shadowing="retro",
-                                      theta_max=float(nodes[-2]))
-    # 2. projected area at the same nodes
-    d_row = ndf.values[:, 0].astype(np.float32)
-    s_row = ndf.sigma(nodes)[:, 0].astype(np.float32)
-    ndf_field = np.stack([d_row, d_row])
-    sigma_field = np.stack([s_row, s_row])
+    own = getattr(material, "fields", None) if ndf_source == "auto" else None
+    if isinstance(own, dict) and "ndf" in own and "sigma" in own:
+        # re-encoding an RGL file: its own NDF (floored as below) and projected area
+        d = np.asarray(own["ndf"], np.float64)
+        ndf_field = np.maximum(d, NDF_FLOOR * d.max()).astype(np.float32)
+        sigma_field = np.asarray(own["sigma"], np.float32)
+    else:
+        ndf_field, sigma_field = _ndf_from_material(material, ndf_res)
     ndf_tab = Marginal2D(ndf_field, normalize=False, sampling=False)
     sigma_tab = Marginal2D(sigma_field, normalize=False, sampling=False)
 
@@ -204,8 +237,9 @@ def rgl_fields(material, *, n_theta_i: int = 8, ndf_res: int = 128, vndf_res: in
     u_grid = np.stack([ux.ravel(), uy.ravel()], axis=1)
     th_m = u_grid[:, 0] ** 2 * _HALF_PI
     ph_m = 2.0 * np.pi * u_grid[:, 1] - np.pi
-    m_grid = np.stack([np.sin(th_m) * np.cos(ph_m), np.sin(th_m) * np.sin(ph_m),
-                       np.cos(th_m)], axis=1)
+    m_grid = np.stack(
+        [np.sin(th_m) * np.cos(ph_m), np.sin(th_m) * np.sin(ph_m), np.cos(th_m)], axis=1
+    )
     d_grid = ndf_tab.eval(u_grid)
     jac_grid = 2.0 * np.pi**2 * u_grid[:, 0] * np.sin(th_m)
     vndf = np.empty((1, n_theta_i, vndf_res, vndf_res), np.float32)
@@ -231,8 +265,9 @@ def rgl_fields(material, *, n_theta_i: int = 8, ndf_res: int = 128, vndf_res: in
             wi_n = np.broadcast_to(wi, (int(ok.sum()), 3))
             f = _rgb_eval(material, _clamp_up(wi_n), _clamp_up(wo[ok]))
             d_m = ndf_tab.eval(u_m[ok])
-            scale = np.divide(4.0 * sig_i * wo[ok, 2], d_m, out=np.zeros_like(d_m),
-                              where=d_m > _TINY)
+            scale = np.divide(
+                4.0 * sig_i * wo[ok, 2], d_m, out=np.zeros_like(d_m), where=d_m > _TINY
+            )
             vals[ok] = np.nan_to_num(f, nan=0.0, posinf=0.0, neginf=0.0) * scale[:, None]
         rgb[0, k] = vals.T.reshape(3, sample_res, sample_res)
     # 6. luminance of the residual: the density Mitsuba samples the grid from
@@ -266,8 +301,9 @@ def write_rgl(path: str | os.PathLike, material, **kwargs) -> dict:
     return fields
 
 
-def resampling_error(material, written, *, n: int = 10_000, seed: int = 0,
-                     floor: float = 1e-2) -> dict:
+def resampling_error(
+    material, written, *, n: int = 10_000, seed: int = 0, floor: float = 1e-2
+) -> dict:
     """Error of a written file against its source at ``n`` random direction pairs.
 
     Directions are uniform on the hemisphere for both wi and wo.  The error of a pair
@@ -290,5 +326,11 @@ def resampling_error(material, written, *, n: int = 10_000, seed: int = 0,
     got = _rgb_eval(written, wi, wo) * wo[:, 2:3]
     scale = floor * float(np.mean(np.abs(ref)))
     rel = np.abs(got - ref) / (np.abs(ref) + max(scale, _TINY))
-    return {"median": float(np.median(rel)), "p99": float(np.quantile(rel, 0.99)),
-            "max": float(rel.max()), "n": int(n), "seed": seed, "floor": floor}
+    return {
+        "median": float(np.median(rel)),
+        "p99": float(np.quantile(rel, 0.99)),
+        "max": float(rel.max()),
+        "n": int(n),
+        "seed": seed,
+        "floor": floor,
+    }
