@@ -302,7 +302,13 @@ def write_rgl(path: str | os.PathLike, material, **kwargs) -> dict:
 
 
 def resampling_error(
-    material, written, *, n: int = 10_000, seed: int = 0, floor: float = 1e-2
+    material,
+    written,
+    *,
+    n: int = 10_000,
+    seed: int = 0,
+    floor: float = 1e-2,
+    theta_max: float | None = None,
 ) -> dict:
     """Error of a written file against its source at ``n`` random direction pairs.
 
@@ -310,7 +316,8 @@ def resampling_error(
     is ``|g_file - g_src| / (|g_src| + floor · mean |g_src|)`` per channel, with
     ``g = f_r cos θo`` (what the file stores and Mitsuba's ``eval`` returns: dividing by
     cos θo near grazing only magnifies the interpolation error of a value that
-    contributes ~0), so the tail where both are ~0 does not dominate.
+    contributes ~0), so the tail where both are ~0 does not dominate.  ``theta_max``
+    (radians) keeps only the pairs with θi and θo below it (default: all ``n``).
 
     Returns
     -------
@@ -322,6 +329,9 @@ def resampling_error(
     v[..., 2] = np.abs(v[..., 2]) + 1e-9
     v /= np.linalg.norm(v, axis=2, keepdims=True)
     wi, wo = v[0], v[1]
+    if theta_max is not None:
+        keep = (wi[:, 2] > np.cos(theta_max)) & (wo[:, 2] > np.cos(theta_max))
+        wi, wo = wi[keep], wo[keep]
     ref = _rgb_eval(material, wi, wo) * wo[:, 2:3]
     got = _rgb_eval(written, wi, wo) * wo[:, 2:3]
     scale = floor * float(np.mean(np.abs(ref)))
@@ -330,7 +340,7 @@ def resampling_error(
         "median": float(np.median(rel)),
         "p99": float(np.quantile(rel, 0.99)),
         "max": float(rel.max()),
-        "n": int(n),
+        "n": int(wi.shape[0]),
         "seed": seed,
         "floor": floor,
     }
