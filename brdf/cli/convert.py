@@ -48,8 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Mitsuba .xml: write the <bsdf> alone (in a <scene>, for an "
                              "<include>) instead of a scene that renders as it is (the "
                              "material on a sphere under a light, a camera)")
-    parser.add_argument("--channels", choices=("rgb",), default="rgb",
-                        help="RGL .bsdf output: the colour fields written (rgb)")
+    parser.add_argument("--channels", choices=("rgb", "spectral"), default="rgb",
+                        help="RGL .bsdf output: an rgb field (default; grey or RGB "
+                             "materials) or spectra + wavelengths (any material)")
     parser.add_argument("--approximate", action="store_true",
                         help="accepted for compatibility: approximations are the default now")
     add_json_flag(parser)

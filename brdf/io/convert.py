@@ -13,7 +13,7 @@ RGL ``.bsdf``                            ``.h5`` store table resampled on a regu
                                          (RGB: one table with a channel axis); ``.binary``
 MERL ``.binary``                         ``.h5`` store table on the MERL grid; ``.binary``
 text scans                               ``.h5`` measurement dataset
-any isotropic grey or RGB material       ``.bsdf`` RGL file (Dupuy & Jakob 2018) that
+any isotropic material                   ``.bsdf`` RGL file (Dupuy & Jakob 2018) that
 (model spec, fit, store table, RGL,      Mitsuba 3's ``measured`` renders
 MERL)                                    (:mod:`brdf.io.rgl_writer`)
 =======================================  ==================================================
@@ -35,7 +35,7 @@ __all__ = ["convert", "OUT_SUFFIXES"]
 
 OUT_SUFFIXES = (".xml", ".json", ".h5", ".hdf5", ".binary", ".bsdf")
 #: what ``channels`` takes for a ``.bsdf`` output
-BSDF_CHANNELS = ("rgb",)
+BSDF_CHANNELS = ("rgb", "spectral")
 
 
 def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = False,
@@ -53,8 +53,8 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, strict: bool = Fa
     a camera: :func:`brdf.io.mitsuba_export.to_mitsuba_xml` ``render=True``; the report's
     ``"scene"`` is ``"render"``); ``bsdf_only`` writes the ``<bsdf>`` alone in its
     ``<scene>`` (``"scene": "bsdf"``).  A ``.json`` is the BSDF's ``load_dict`` dict.
-    A ``.bsdf`` is an RGL file of ``channels`` (``"rgb"``) built from any isotropic
-    material (:func:`brdf.io.rgl_writer.write_rgl`); the report's ``resampling_error``
+    A ``.bsdf`` is an RGL file of ``channels`` (``"rgb"`` or ``"spectral"``) built from
+    any isotropic material (:func:`brdf.io.rgl_writer.write_rgl`); the report's ``resampling_error``
     is measured at 10^4 random pairs against the source (``measure_error``).
 
     Raises
@@ -127,7 +127,7 @@ def _to_rgl(src, dst: Path, channels: str, measure_error: bool) -> dict:
         raise BRDFValueError(
             f"channels must be one of {BSDF_CHANNELS} for a .bsdf output; got {channels!r}")
     material = load(src, what="IN")
-    fields = write_rgl(dst, material)
+    fields = write_rgl(dst, material, channels=channels)
     out: dict = {"kind": "rgl", "channels": channels, "written": [str(dst)],
                  "fields": {k: list(v.shape) for k, v in fields.items()},
                  "bytes": int(dst.stat().st_size)}

@@ -52,6 +52,10 @@ __all__ = ["rgl_fields", "write_rgl", "resampling_error"]
 
 _HALF_PI = 0.5 * np.pi
 _REC709_Y = np.array([0.2126, 0.7152, 0.0722])  # linear sRGB -> luminance Y
+#: what ``channels`` takes
+CHANNELS = ("rgb", "spectral")
+#: wavelengths (nm) of a spectral file when the material has no native bands
+DEFAULT_WAVELENGTHS = tuple(float(v) for v in np.arange(380.0, 781.0, 10.0))
 _Z_MIN = 2e-3  # directions are evaluated with cos θ >= this (the material is 0 at grazing)
 _TINY = 1e-30
 #: the stored NDF is floored at this fraction of its peak (see rgl_fields)
@@ -73,6 +77,72 @@ def _rgb_eval(material, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
             f"{type(material).__name__}.eval gives shape {v.shape[1:] or '()'} per pair"
         )
     return v
+
+
+class _Channels:
+    """How the material is evaluated and weighted: RGB (3 channels) or spectral (L nm)."""
+
+    def __init__(self, material, channels: str, wavelengths) -> None:
+        from ..traits import traits_of
+
+        if channels not in CHANNELS:
+            raise BRDFValueError(f"channels must be one of {CHANNELS}; got {channels!r}")
+        traits = traits_of(material)
+        self.material = material
+        self.spectral = channels == "spectral"
+        if not self.spectral:
+            if traits.is_spectral:
+                raise BRDFValueError(
+                    f"material {describe(repr(material), 60)} is spectral; channels='rgb' "
+                    "needs a grey or RGB material (write it with channels='spectral')"
+                )
+            self.lam = None
+            self.weights = _REC709_Y
+            return
+        if wavelengths is None:
+            native = tuple(traits.wavelengths)
+            wavelengths = native if len(native) >= 2 else DEFAULT_WAVELENGTHS
+        lam = np.asarray(wavelengths, dtype=np.float64).reshape(-1)
+        if (
+            lam.size < 2
+            or not np.all(np.isfinite(lam))
+            or np.any(np.diff(lam) <= 0)
+            or (lam[0] <= 0)
+        ):
+            raise BRDFValueError(
+                f"wavelengths must be >= 2 strictly increasing values in nm (> 0); got "
+                f"{describe(lam)}"
+            )
+        self.lam = lam
+        self.weights = _cie_y(lam)
+
+    @property
+    def n(self) -> int:
+        return 3 if self.lam is None else int(self.lam.size)
+
+    def eval(self, wi: np.ndarray, wo: np.ndarray, material=None) -> np.ndarray:
+        """f_r (sr^-1) as (N, channels)."""
+        mat = self.material if material is None else material
+        if self.lam is None:
+            return _rgb_eval(mat, wi, wo)
+        v = np.asarray(mat.eval(wi, wo, wavelength=self.lam), dtype=float)
+        return v.reshape(wi.shape[0], self.lam.size)
+
+
+def _cie_y(lam: np.ndarray) -> np.ndarray:
+    """Weights of a luminance sum over the wavelengths ``lam`` (nm): CIE 1931 ȳ x Δλ."""
+    import colour
+
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    ybar = np.interp(lam, cmfs.wavelengths, cmfs.values[:, 1], left=0.0, right=0.0)
+    width = np.gradient(lam)
+    w = ybar * width
+    if not np.any(w > 0):
+        raise BRDFValueError(
+            f"wavelengths {describe(lam)} lie outside the visible range (360-830 nm): no "
+            "luminance to sample by"
+        )
+    return w / w.sum()
 
 
 def _clamp_up(w: np.ndarray) -> np.ndarray:
@@ -122,12 +192,12 @@ def _check_int(value, name: str, lo: int) -> int:
     return int(value)
 
 
-def _ndf_from_material(material, ndf_res: int) -> tuple[np.ndarray, np.ndarray]:
+def _ndf_from_material(material, ndf_res: int, ch: _Channels) -> tuple[np.ndarray, np.ndarray]:
     """The ``ndf`` and ``sigma`` fields (2, ndf_res) from the material's retro-reflection."""
     # 1. retro-reflection -> NDF (power iteration, the paper's eigenproblem)
     nodes = default_nodes(ndf_res)
     w_retro = np.stack([np.sin(nodes), np.zeros_like(nodes), np.cos(nodes)], axis=1)
-    retro = _rgb_eval(material, _clamp_up(w_retro), _clamp_up(w_retro)) @ _REC709_Y
+    retro = ch.eval(_clamp_up(w_retro), _clamp_up(w_retro)) @ ch.weights
     retro = np.maximum(np.nan_to_num(retro, nan=0.0, posinf=0.0), 0.0)
     if not np.any(retro[:-1] > 0):
         raise BRDFValueError(
@@ -153,6 +223,8 @@ def rgl_fields(
     sample_res: int = 32,
     description: str | None = None,
     ndf_source: str = "auto",
+    channels: str = "rgb",
+    wavelengths=None,
 ) -> dict:
     """The fields of an isotropic RGB RGL file for ``material`` (see the module docstring).
 
@@ -170,7 +242,14 @@ def rgl_fields(
     sample_res : int
         Side of each ``luminance`` / ``rgb`` table: the warped grid (>= 2).
     description : str, optional
-        Stored in ``description`` (default: the material's repr).
+        Stored in ``description`` (default: the material's own ``description``, as an
+        RGL file has, else its repr).
+    channels : {"rgb", "spectral"}
+        ``"rgb"``: an ``rgb`` field (grey or RGB materials); ``"spectral"``: ``spectra``
+        + ``wavelengths`` (any material: RGB ones are upsampled by their ``eval``).
+    wavelengths : array_like, optional
+        nm of a spectral file (default: the material's native bands, else
+        :data:`DEFAULT_WAVELENGTHS`, 380-780 nm every 10 nm).
     ndf_source : {"auto", "retro"}
         ``"retro"``: D by power iteration on the material's retro-reflection;
         ``"auto"`` (default): the same, except that an RGL material (re-encoding) keeps
@@ -196,11 +275,7 @@ def rgl_fields(
             f"{'anisotropic' if not traits.isotropic else 'spatially varying'}; the .bsdf "
             "writer builds isotropic files of uniform materials only"
         )
-    if traits.is_spectral:
-        raise BRDFValueError(
-            f"material {describe(repr(material), 60)} is spectral; channels='rgb' needs a "
-            "grey or RGB material (the spectral .bsdf writer is not available yet)"
-        )
+    ch = _Channels(material, channels, wavelengths)
     if ndf_source not in ("auto", "retro"):
         raise BRDFValueError(f"ndf_source must be 'auto' or 'retro'; got {ndf_source!r}")
     n_theta_i = _check_int(n_theta_i, "n_theta_i", 2)
@@ -215,7 +290,7 @@ def rgl_fields(
         ndf_field = np.maximum(d, NDF_FLOOR * d.max()).astype(np.float32)
         sigma_field = np.asarray(own["sigma"], np.float32)
     else:
-        ndf_field, sigma_field = _ndf_from_material(material, ndf_res)
+        ndf_field, sigma_field = _ndf_from_material(material, ndf_res, ch)
     ndf_tab = Marginal2D(ndf_field, normalize=False, sampling=False)
     sigma_tab = Marginal2D(sigma_field, normalize=False, sampling=False)
 
@@ -246,7 +321,7 @@ def rgl_fields(
     ss = np.linspace(0.0, 1.0, sample_res)
     sx, sy = np.meshgrid(ss, ss)
     s_grid = np.stack([sx.ravel(), sy.ravel()], axis=1)
-    rgb = np.empty((1, n_theta_i, 3, sample_res, sample_res), np.float32)
+    rgb = np.empty((1, n_theta_i, ch.n, sample_res, sample_res), np.float32)
     for k, th in enumerate(theta_i.astype(np.float64)):  # noqa: B007 - slices, not samples
         wi = np.array([np.sin(th), 0.0, np.cos(th)])
         sig_i = float(sigma_tab.eval(np.array([[_theta2u(th), 0.0]]))[0])
@@ -260,19 +335,23 @@ def rgl_fields(
         m = np.stack([np.sin(tm) * np.cos(pm), np.sin(tm) * np.sin(pm), np.cos(tm)], axis=1)
         wo = 2.0 * (m @ wi)[:, None] * m - wi[None, :]
         ok = (wo[:, 2] > 0) & (m @ wi > 0)
-        vals = np.zeros((s_grid.shape[0], 3))
+        vals = np.zeros((s_grid.shape[0], ch.n))
         if np.any(ok):
             wi_n = np.broadcast_to(wi, (int(ok.sum()), 3))
-            f = _rgb_eval(material, _clamp_up(wi_n), _clamp_up(wo[ok]))
+            f = ch.eval(_clamp_up(wi_n), _clamp_up(wo[ok]))
             d_m = ndf_tab.eval(u_m[ok])
             scale = np.divide(
                 4.0 * sig_i * wo[ok, 2], d_m, out=np.zeros_like(d_m), where=d_m > _TINY
             )
             vals[ok] = np.nan_to_num(f, nan=0.0, posinf=0.0, neginf=0.0) * scale[:, None]
-        rgb[0, k] = vals.T.reshape(3, sample_res, sample_res)
+        rgb[0, k] = vals.T.reshape(ch.n, sample_res, sample_res)
     # 6. luminance of the residual: the density Mitsuba samples the grid from
-    luminance = np.einsum("c,pkcij->pkij", _REC709_Y.astype(np.float32), rgb)
-    text = description if description is not None else repr(material)
+    luminance = np.einsum("c,pkcij->pkij", ch.weights, rgb.astype(np.float64))
+    text = (
+        description
+        if description is not None
+        else (getattr(material, "description", None) or repr(material))
+    )
     return {
         "version": np.array([1, 0], np.uint32),
         "description": np.frombuffer(text.encode("utf-8"), np.uint8),
@@ -282,7 +361,11 @@ def rgl_fields(
         "ndf": ndf_field,
         "vndf": vndf,
         "luminance": luminance.astype(np.float32),
-        "rgb": rgb,
+        **(
+            {"rgb": rgb}
+            if ch.lam is None
+            else {"spectra": rgb, "wavelengths": ch.lam.astype(np.float32)}
+        ),
         "jacobian": np.ones(1, np.uint8),
     }
 
@@ -332,8 +415,13 @@ def resampling_error(
     if theta_max is not None:
         keep = (wi[:, 2] > np.cos(theta_max)) & (wo[:, 2] > np.cos(theta_max))
         wi, wo = wi[keep], wo[keep]
-    ref = _rgb_eval(material, wi, wo) * wo[:, 2:3]
-    got = _rgb_eval(written, wi, wo) * wo[:, 2:3]
+    lam = getattr(written, "wavelengths", None)
+    if lam is None:
+        ref, got = _rgb_eval(material, wi, wo), _rgb_eval(written, wi, wo)
+    else:
+        ref = np.asarray(material.eval(wi, wo, wavelength=lam), float).reshape(-1, lam.size)
+        got = written.eval(wi, wo)
+    ref, got = ref * wo[:, 2:3], got * wo[:, 2:3]
     scale = floor * float(np.mean(np.abs(ref)))
     rel = np.abs(got - ref) / (np.abs(ref) + max(scale, _TINY))
     return {

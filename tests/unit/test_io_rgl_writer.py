@@ -163,6 +163,52 @@ def test_mitsuba_loads_the_written_file(tmp_path):
     assert np.median(np.abs(got - mine) / (np.abs(mine) + 1e-3 * np.abs(mine).mean())) < 1e-4
 
 
+RGB_SPEC = "lambert:albedo=rgb(0.8,0.2,0.1)+ggx:alpha=0.2"
+
+
+def test_spectral_file_reads_back_to_the_source(tmp_path):
+    """channels='spectral': spectra + wavelengths (an RGB source is upsampled by its eval)."""
+    material = load(RGB_SPEC)
+    path = tmp_path / "s.bsdf"
+    lam = np.arange(400.0, 701.0, 20.0)
+    fields = write_rgl(path, material, channels="spectral", wavelengths=lam)
+    assert "rgb" not in fields and fields["spectra"].shape == (1, 8, lam.size, 32, 32)
+    assert fields["wavelengths"].dtype == np.float32
+    back = read_rgl(path)
+    assert np.array_equal(back.wavelengths, lam)
+    err = resampling_error(material, back, n=10_000, seed=1)
+    # the Lambert + GGX bounds: the spectra carry the same warp as the RGB channels
+    median, p99 = SOURCES["lambert:albedo=0.5+ggx:alpha=0.2"]
+    assert err["median"] < median and err["p99"] < p99, err
+
+
+@pytest.mark.mitsuba
+def test_mitsuba_spectral_loads_the_written_file(tmp_path):
+    mi = pytest.importorskip("mitsuba")
+    mi.set_variant("scalar_spectral")
+    material = load(RGB_SPEC)
+    path = tmp_path / "s.bsdf"
+    write_rgl(path, material, channels="spectral")
+    bsdf = mi.load_dict({"type": "measured", "filename": str(path)})
+    rng = np.random.default_rng(5)
+    v = rng.normal(size=(2, 10_000, 3))
+    v[..., 2] = np.abs(v[..., 2]) + 1e-9
+    v /= np.linalg.norm(v, axis=2, keepdims=True)
+    lam = np.array([450.0, 525.0, 600.0, 675.0])  # Mitsuba evaluates 4 wavelengths at once
+    ctx, si = mi.BSDFContext(), mi.SurfaceInteraction3f()
+    si.wavelengths = mi.UnpolarizedSpectrum(*lam)
+    got = np.empty((v.shape[1], lam.size))
+    for i, (a, b) in enumerate(zip(v[0], v[1], strict=True)):
+        si.wi = mi.Vector3f(*a)
+        got[i] = np.array(bsdf.eval(ctx, si, mi.Vector3f(*b)), dtype=float)
+    ref = material.eval(v[0], v[1], wavelength=lam) * v[1][:, 2:3]
+    rel = np.abs(got - ref) / (np.abs(ref) + 0.01 * np.abs(ref).mean())
+    median, p99 = SOURCES["lambert:albedo=0.5+ggx:alpha=0.2"]
+    assert np.median(rel) < median and np.quantile(rel, 0.99) < p99
+    mine = read_rgl(path).eval_cos(v[0], v[1], lam)
+    assert np.median(np.abs(got - mine) / (np.abs(mine) + 1e-3 * np.abs(mine).mean())) < 1e-4
+
+
 def test_convert_cli_path_and_summary(tmp_path):
     out = tmp_path / "g.bsdf"
     rep = convert("ggx:alpha=0.2,fresnel=conductor", out)
@@ -178,6 +224,10 @@ def test_bad_input_is_one_clear_error(tmp_path):
         write_rgl(tmp_path / "b.bsdf", load("ggx:alpha_x=0.1,alpha_y=0.3"))
     with pytest.raises(BRDFValueError, match="n_theta_i must be an integer >= 2"):
         rgl_fields(load("ggx:alpha=0.2"), n_theta_i=1)
+    with pytest.raises(BRDFValueError, match="wavelengths must be"):
+        rgl_fields(load("ggx:alpha=0.2"), channels="spectral", wavelengths=[500, 450])
+    with pytest.raises(BRDFValueError, match="channels must be one of"):
+        rgl_fields(load("ggx:alpha=0.2"), channels="xyz")
     with pytest.raises(BRDFValueError, match="ndf_source must be"):
         rgl_fields(load("ggx:alpha=0.2"), ndf_source="beckmann")
     assert not (tmp_path / "b.bsdf").exists()
