@@ -163,6 +163,35 @@ def test_mitsuba_loads_the_written_file(tmp_path):
     assert np.median(np.abs(got - mine) / (np.abs(mine) + 1e-3 * np.abs(mine).mean())) < 1e-4
 
 
+@pytest.mark.mitsuba
+@pytest.mark.parametrize("theta", [0.3, 1.2])
+def test_mitsuba_importance_samples_the_written_file(tmp_path, theta):
+    """Mitsuba's sampling uses ``luminance`` and ``vndf`` (eval does not): with the
+    residual's luminance as the density, the sample weight f cos / pdf is nearly the
+    albedo (measured coefficient of variation 0.04-0.08), and its mean is the source's
+    albedo (Monte Carlo, 2e5 uniform directions: ~0.5 % noise; resampling: ~1.5 %)."""
+    mi = pytest.importorskip("mitsuba")
+    mi.set_variant("scalar_rgb")
+    material = load("lambert:albedo=0.5+ggx:alpha=0.2")
+    write_rgl(tmp_path / "m.bsdf", material)
+    bsdf = mi.load_dict({"type": "measured", "filename": str(tmp_path / "m.bsdf")})
+    ctx, si = mi.BSDFContext(), mi.SurfaceInteraction3f()
+    wi = np.array([np.sin(theta), 0.0, np.cos(theta)])
+    si.wi = mi.Vector3f(*wi)
+    rng = np.random.default_rng(6)
+    weights = []
+    for u in rng.random((4000, 3)):
+        _, w = bsdf.sample(ctx, si, float(u[0]), mi.Point2f(float(u[1]), float(u[2])))
+        weights.append(float(np.array(w, dtype=float) @ [0.2126, 0.7152, 0.0722]))
+    weights = np.array(weights)
+    v = rng.normal(size=(200_000, 3))
+    v[:, 2] = np.abs(v[:, 2])
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    albedo = np.mean(material.eval(np.broadcast_to(wi, v.shape), v) * v[:, 2]) * 2 * np.pi
+    assert weights.std() / weights.mean() < 0.12
+    assert abs(weights.mean() / albedo - 1) < 0.03
+
+
 RGB_SPEC = "lambert:albedo=rgb(0.8,0.2,0.1)+ggx:alpha=0.2"
 
 
