@@ -1,4 +1,4 @@
-"""Write any isotropic material as an RGL ``.bsdf`` file (Dupuy & Jakob 2018).
+"""Write any isotropic material as an RGL ``.bsdf`` file, RGB or spectral (Dupuy & Jakob 2018).
 
 The inverse of :mod:`brdf.io.rgl`: the file Mitsuba 3's ``measured`` plugin renders
 with importance sampling, built from any material's ``eval`` in the paper's steps:
@@ -31,6 +31,9 @@ Fields written (dtypes of the RGL database files): ``version`` u32 (2,) = (1, 0)
 ``description`` u8, ``phi_i`` f32 (1,), ``theta_i`` f32 (n_theta_i,), ``ndf`` and
 ``sigma`` f32 (2, 128), ``vndf`` f32 (1, n_theta_i, 128, 128), ``luminance`` f32
 (1, n_theta_i, 32, 32), ``rgb`` f32 (1, n_theta_i, 3, 32, 32), ``jacobian`` u8 (1,) = 1.
+``channels="spectral"`` writes ``spectra`` f32 (1, n_theta_i, L, 32, 32) and
+``wavelengths`` f32 (L,) instead of ``rgb``, with CIE 1931 ȳ weights in place of the
+Rec. 709 ones (luminance and the retro-reflection).
 The database's ``valid`` mask (measurement bookkeeping, read by neither Mitsuba nor the
 toolkit) is not written.
 """
