@@ -2,9 +2,10 @@
 
 - ``contact_sheet.png``: materials under D65, A, FL11 and a 450 nm LED
   (``scripts/render_spectral.py``);
-- ``lobes.png`` and ``lobes_spheres.png``: the shared RGL satin file against its
-  Lambert + GGX fit (``brdf fit`` then ``brdf plot``: in-plane and polar lobes, and
-  both materials on a sphere under FL11 with the CIEDE2000 map).
+- ``lobes.png`` and ``lobes_spheres.png``: the shared RGL satin file against three fits of
+  the model ladder (``brdf fit --model auto`` then ``brdf plot``: Lambert + GGX, the
+  data-driven microfacet model and the bivariate table; in-plane and polar lobes, and each
+  fit beside the file on a sphere under D65 with the CIEDE2000 map).
 
     python3 scripts/readme_images.py                  # needs ../shared/data beside the checkout
     python3 scripts/readme_images.py --out /tmp/img --rgl ../shared/data/rgl/satin_rosaline_rgb.bsdf
@@ -30,6 +31,18 @@ def _run(*args: str) -> None:
     subprocess.run(args, check=True, cwd=ROOT)
 
 
+def _shrink(png: Path, width: int = 900) -> None:
+    """Resample a wide figure to ``width`` pixels and store it with a 256-colour palette
+    (Pillow, matplotlib's own dependency), so the README's picture stays small."""
+    from PIL import Image
+
+    with Image.open(png) as im:
+        im = im.convert("RGB")
+        if im.width > width:
+            im = im.resize((width, round(im.height * width / im.width)), Image.LANCZOS)
+        im.quantize(colors=256, dither=Image.Dither.NONE).save(png, optimize=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "docs" / "images"), help="output folder")
@@ -51,21 +64,27 @@ def main(argv: list[str] | None = None) -> int:
     )
     with tempfile.TemporaryDirectory() as tmp:
         fit = str(Path(tmp) / "fit.h5")
-        _run(py, "-m", "brdf", "fit", args.rgl, "--model", "lambert+ggx", "-o", fit, "-q")
+        # the model ladder: every fit is stored in fit.h5, each plotted beside the file
+        _run(py, "-m", "brdf", "fit", args.rgl, "--model", "auto", "-o", fit, "-q")
         _run(
             py,
             "-m",
             "brdf",
             "plot",
             args.rgl,
-            fit,
+            f"{fit}#lambert+ggx",
+            f"{fit}#datadriven",
+            f"{fit}#bivariate",
             "-o",
             str(out / "lobes.png"),
             "--light",
-            "FL11",
+            "D65:1:1,1,2",
+            "--size",
+            "96x96",
             "--theta-i",
             "0,30,60",
         )
+    _shrink(out / "lobes_spheres.png")
     too_big = []
     for png in sorted(out.glob("*.png")):
         size = png.stat().st_size
