@@ -224,7 +224,8 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) 
     Raises
     ------
     BRDFValueError
-        Empty data, shapes that disagree, NaN values under ``"raise"``, sigma <= 0.
+        Empty data, shapes that disagree, no sample with wi and wo above the horizon,
+        NaN values under ``"raise"``, sigma <= 0.
     BRDFTypeError
         An object without the dataset attributes.
 
@@ -248,6 +249,12 @@ def as_fit_data(data: Any, *, nan_policy: str = "raise", n_samples: int = 4000) 
     n = wi.shape[0]
     if wo.shape[0] != n:
         raise BRDFValueError(f"data wi and wo must have the same length; got {n} and {wo.shape[0]}")
+    if not np.any((wi[:, 2] > 0.0) & (wo[:, 2] > 0.0)):  # f_r = 0 there (CONVENTIONS)
+        raise BRDFValueError(
+            f"data wi, wo: none of the {n} sample(s) has both directions above the horizon "
+            f"(z > 0; {int(np.sum(wi[:, 2] <= 0))} wi and {int(np.sum(wo[:, 2] <= 0))} wo at "
+            "or below it): f_r is 0 there by convention, so these data determine no "
+            "parameter; expected directions in the upper hemisphere (z = cos θ > 0)")
     wl, values, channels, colour_space = _bands(src, values, n)
     values, sigma, mask = _usable(values, src, wo, nan_policy)
     return FitData(wi, wo, wl, values, sigma, mask, path, src["provenance"], channels,

@@ -14,19 +14,33 @@ report, ``to_dict()`` / JSON and the CLI summary line:
     flat there, the value is only indicative and its standard error meaningless.
     When the loss weighs absolute errors (``l2``, ``cosine``, ``wls``) and the
     data span more than :data:`DYNAMIC_RANGE` (a narrow lobe over a diffuse
-    floor), the message suggests the losses on a relative scale
-    (``relative``, ``log``, ``cbrt``) that recover such cases.
+    floor), the losses on a relative scale (``relative``, ``log``, ``cbrt``) are
+    *candidates* (``Diagnosis.try_losses``): :func:`brdf.fit.fit` tries them in
+    that order and the message names one only when it was tried and helped (it
+    frees every entry this fit left at a bound, :func:`loss_hint`); an untried or
+    unhelpful loss is never suggested.
 ``rank_deficient``
     the Jacobian's numerical rank is below the number of free parameters; the
     message names the parameters the data leave undetermined (grouped by name, with
     their bands), and says when an unresolved lobe is the reason.
 ``unresolved_lobe``
     the model's peak in half-vector angle θh is narrower than the data's sampling
-    around it: fewer than :data:`MIN_LEVELS` distinct θh values of the data lie
-    within twice the lobe's half width at half maximum (HWHM) of the peak
-    (θh = 0), so the lobe's width and height are not separately measured.  The
-    HWHM is measured on the fitted model at normal incidence by sweeping the half
-    vector from the normal (wo = mirror of wi about h) over θh in [0, 0.7].
+    around it, on any plan (grids, scattered pairs): the fitted lobe is *seen* by
+    fewer than :data:`MIN_LEVELS` distinct θh values of the data, so its width and
+    height are not separately measured.  The lobe's profile in θh is measured on
+    the fitted model at normal incidence by sweeping the half vector from the
+    normal (wo = mirror of wi about h) over θh in [0, 0.7]; a sample at θh sees the
+    lobe when the profile's height above its floor there exceeds the sample's
+    noise: :data:`SEEN_SIGMAS` x its sigma, or without sigma
+    :data:`SEEN_FRACTION` of the fitted value there.  A lobe the sweep finds flat
+    (a glossy model whose specular amplitude went to ~0, as when no sample lies
+    near a 1e6 Blinn-Phong peak) is seen nowhere.  Exact recoveries on scattered
+    plans are seen on the lobe's flank (GGX alpha 0.01 on 400 uniform pairs: no
+    sample within 2 HWHM, the truth recovered to 1e-15) and pass.
+
+Notes that do not fail the verdict (``Diagnosis.notes``, appended to the message):
+standard errors the data cannot scale (fewer values than free parameters plus one:
+no residual variance; pass sigma with ``absolute_sigma=True``), named.
 
 References: Nocedal & Wright, *Numerical Optimization* (2006), ch. 10 (rank of the
 Jacobian at a least-squares solution); the half-vector sampling argument is the
@@ -41,13 +55,17 @@ import numpy as np
 
 from ..geometry import half_vector, polar_angle
 
-__all__ = ["Diagnosis", "diagnose", "bound_limited", "lobe_hwhm", "name_labels", "DYNAMIC_RANGE",
-           "MIN_LEVELS"]
+__all__ = ["Diagnosis", "diagnose", "bound_limited", "lobe_hwhm", "lobe_profile", "loss_hint",
+           "name_labels", "DYNAMIC_RANGE", "MIN_LEVELS", "SEEN_SIGMAS", "SEEN_FRACTION"]
 
 #: max / median of the positive data above which an absolute loss is dominated by a peak
 DYNAMIC_RANGE = 1e3
-#: distinct half-vector angles needed within 2 HWHM of the peak to measure a width
+#: distinct half-vector angles that must see the lobe to measure its width and height
 MIN_LEVELS = 2
+#: with sigma: a sample sees the lobe where its height there exceeds this many sigma
+SEEN_SIGMAS = 2.0
+#: without sigma: ... where its height there exceeds this fraction of the fitted value
+SEEN_FRACTION = 0.01
 #: half-vector angles closer than this (rad) count as one sampling level
 LEVEL_RESOLUTION = 1e-6
 #: the half-width sweep ends at θh = 0.7 rad (wo at 80°, clear of the horizon)
@@ -62,9 +80,12 @@ class Diagnosis:
 
     status: str = "converged"
     problems: list = field(default_factory=list)  # one line each
-    better_loss: list = field(default_factory=list)  # losses known to do better
+    better_loss: list = field(default_factory=list)  # losses tried here that did better
     lobe_hwhm: float | None = None  # rad, at the fitted parameters
-    peak_levels: int | None = None  # distinct data θh within 2 HWHM of the peak
+    peak_levels: int | None = None  # distinct data θh that see the fitted lobe
+    at_bound: list = field(default_factory=list)  # labels limited by a bound
+    try_losses: list = field(default_factory=list)  # candidates for fit() to try
+    notes: list = field(default_factory=list)  # reported, not failing the verdict
 
     @property
     def ok(self) -> bool:
@@ -73,25 +94,16 @@ class Diagnosis:
     def to_dict(self) -> dict:
         return {"status": self.status, "problems": list(self.problems),
                 "better_loss": list(self.better_loss), "lobe_hwhm": self.lobe_hwhm,
-                "peak_levels": self.peak_levels}
+                "peak_levels": self.peak_levels, "at_bound": list(self.at_bound),
+                "notes": list(self.notes)}
 
 
-def lobe_hwhm(model, wavelengths=None, n: int = 600) -> float | None:
-    """Half width at half maximum (rad, in θh) of the model's peak at normal incidence.
+def lobe_profile(model, wavelengths=None, n: int = 600) -> tuple[np.ndarray, np.ndarray]:
+    """The model's f_r (sr^-1) along the specular sweep: ``(θh, f)``.
 
     f is evaluated for wi = +z and wo the mirror of wi about h(θh) (azimuths 0 and
-    π/2, averaged; bands averaged) on θh in [0, 0.7] (wo up to 80°); the floor is
-    the minimum of the sweep.  Returns None when the model has no peak there (f(0)
-    not above the floor by more than 1e-9 of f(0): a diffuse model), inf when the
-    lobe is wider than the sweep (still falling by > 1 % of its height over the
-    last 20 % of it).
-
-    Examples
-    --------
-    >>> from brdf.models import create
-    >>> w = lobe_hwhm(create("blinn_phong", kd=0.0, ks=1.0, exponent=1e4))
-    >>> bool(abs(w / np.arccos(0.5 ** 1e-4) - 1) < 1e-3)  # cos^n θh = 1/2
-    True
+    π/2, averaged; bands averaged) on θh in [0, :data:`SWEEP_END`] (rad; 0 and
+    ``n`` points geometric from 1e-7), wo up to 80°.
     """
     th = np.concatenate([[0.0], np.geomspace(1e-7, SWEEP_END, n)])
     vals = []
@@ -101,10 +113,19 @@ def lobe_hwhm(model, wavelengths=None, n: int = 600) -> float | None:
         wo /= np.linalg.norm(wo, axis=1, keepdims=True)
         f = np.asarray(model.eval(np.array([0.0, 0.0, 1.0]), wo, wavelengths), dtype=float)
         vals.append(f.reshape(th.size, -1).mean(axis=1))
-    f = np.mean(vals, axis=0)
+    return th, np.mean(vals, axis=0)
+
+
+def _flat(f: np.ndarray) -> bool:
+    """No peak at θh = 0: f(0) not above the sweep's floor by more than 1e-9 of f(0)."""
     amp = f[0] - f.min()
-    if not np.isfinite(amp) or amp <= 1e-9 * abs(f[0]):
+    return not np.isfinite(amp) or amp <= 1e-9 * abs(f[0])
+
+
+def _hwhm(th: np.ndarray, f: np.ndarray) -> float | None:
+    if _flat(f):
         return None
+    amp = f[0] - f.min()
     tail = f[np.searchsorted(th, 0.8 * th[-1])] - f[-1]
     if tail > 0.01 * amp:  # still falling at the end: wider than the sweep (no floor)
         return float("inf")
@@ -114,6 +135,24 @@ def lobe_hwhm(model, wavelengths=None, n: int = 600) -> float | None:
         return float("inf")
     k = int(below[0])  # g[k - 1] > 0 >= g[k]: interpolate the crossing linearly
     return float(th[k - 1] + (th[k] - th[k - 1]) * g[k - 1] / (g[k - 1] - g[k]))
+
+
+def lobe_hwhm(model, wavelengths=None, n: int = 600) -> float | None:
+    """Half width at half maximum (rad, in θh) of the model's peak at normal incidence.
+
+    On the sweep of :func:`lobe_profile`; the floor is the minimum of the sweep.
+    Returns None when the model has no peak there (f(0) not above the floor by
+    more than 1e-9 of f(0): a diffuse model), inf when the lobe is wider than the
+    sweep (still falling by > 1 % of its height over the last 20 % of it).
+
+    Examples
+    --------
+    >>> from brdf.models import create
+    >>> w = lobe_hwhm(create("blinn_phong", kd=0.0, ks=1.0, exponent=1e4))
+    >>> bool(abs(w / np.arccos(0.5 ** 1e-4) - 1) < 1e-3)  # cos^n θh = 1/2
+    True
+    """
+    return _hwhm(*lobe_profile(model, wavelengths, n))
 
 
 def name_labels(labels: list, n_show: int = 4) -> str:
@@ -171,9 +210,44 @@ def bound_limited(layout, u: np.ndarray, covariance: np.ndarray, near: list,
     return out
 
 
+def _sample_noise(sigma, n: int) -> np.ndarray | None:
+    """Per-sample sigma (N,): the mean over the finite bands of ``sigma`` (N,) or (N, L)."""
+    if sigma is None:
+        return None
+    s = np.asarray(sigma, dtype=float).reshape(n, -1)
+    ok = np.isfinite(s)
+    cnt = ok.sum(axis=1)
+    return np.where(cnt > 0, np.where(ok, s, 0.0).sum(axis=1) / np.maximum(cnt, 1), np.inf)
+
+
+def _seen_levels(model, wi, wo, th_data, th, f, wavelengths, sigma) -> np.ndarray:
+    """The distinct θh (rad, sorted) of the samples that see the fitted lobe.
+
+    The lobe's height at a sample is the sweep's profile above its floor at the
+    sample's θh (0 beyond the sweep); the noise is :data:`SEEN_SIGMAS` sigma, or
+    :data:`SEEN_FRACTION` of the model's band-mean value there without sigma.
+    """
+    height = np.interp(th_data, th, f - f.min(), right=0.0)
+    noise = _sample_noise(sigma, th_data.size)
+    if noise is None:
+        fit = np.asarray(model.eval(wi, wo, wavelengths), dtype=float).reshape(th_data.size, -1)
+        noise = SEEN_FRACTION * np.abs(fit).mean(axis=1)
+    else:
+        noise = SEEN_SIGMAS * noise
+    seen = th_data[height > noise]
+    return np.unique(np.round(seen / LEVEL_RESOLUTION)) * LEVEL_RESOLUTION
+
+
+def _has_lobe(model) -> bool:
+    try:
+        return any(k != "diffuse" for k in model.traits.lobes)
+    except AttributeError:  # a model without traits: judged on its sweep alone
+        return False
+
+
 def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
              at_bounds: list, rank: int, n_free: int, wavelengths=None,
-             undetermined: list | None = None) -> Diagnosis:
+             undetermined: list | None = None, sigma=None) -> Diagnosis:
     """Checks of a least-squares optimum (see the module docstring).
 
     Parameters
@@ -183,7 +257,7 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
     wi, wo : ndarray (N, 3)
         The data's direction pairs (those used in the fit).
     values : ndarray
-        The data values used in the fit (any shape).
+        The data values used in the fit (any shape), sr^-1.
     loss : str
         The loss the fit minimised.
     solver_converged : bool
@@ -195,14 +269,20 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
     wavelengths : ndarray, optional
         The fit's bands (nm), to evaluate a spectral model.
     undetermined : list of str, optional
-        Labels of the free entries the Jacobian does not determine (those the
-        covariance marks NaN), named in the ``rank_deficient`` message.
+        Labels of the free entries whose covariance is not finite: named in the
+        ``rank_deficient`` message, or in a note when the rank is full (too few
+        values to scale the covariance).
+    sigma : ndarray (N,) or (N, L), optional
+        The data's standard uncertainties (sr^-1; NaN or inf where a value is not
+        used): the noise a sample must exceed to see the lobe.
 
     Returns
     -------
     Diagnosis
     """
-    codes, problems, better = [], [], []
+    codes, problems, notes, candidates = [], [], [], []
+    wi = np.asarray(wi, dtype=float).reshape(-1, 3)
+    wo = np.asarray(wo, dtype=float).reshape(-1, 3)
     if not solver_converged:
         codes.append("not_converged")
         problems.append("the optimiser stopped on its evaluation budget")
@@ -211,30 +291,46 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
         line = (f"at a bound: {', '.join(at_bounds)} (the bounded map is flat there, so "
                 "these values and their standard errors are only indicative)")
         if loss in ABSOLUTE_LOSSES and _dynamic_range(values) > DYNAMIC_RANGE:
-            better = list(RELATIVE_LOSSES)
+            candidates = list(RELATIVE_LOSSES)
             line += (f"; the data span {_dynamic_range(values):.2g} x their median and the "
-                     f"{loss!r} loss is dominated by the peak: try loss='relative' "
-                     "(or 'log', 'cbrt')")
+                     f"{loss!r} loss is dominated by the peak")
         problems.append(line)
-    width = lobe_hwhm(model, wavelengths)
+    th, f = lobe_profile(model, wavelengths)
+    width = _hwhm(th, f)
     levels = None
     unresolved = False
-    if width is not None and np.isfinite(width):
-        th = np.sort(polar_angle(half_vector(wi, wo)).ravel())
-        near = th[th <= 2.0 * width]
-        levels = int(np.unique(np.round(near / LEVEL_RESOLUTION)).size)
+    th_data = polar_angle(half_vector(wi, wo)).ravel()
+    order = np.sort(th_data)
+    vanished = width is None and _has_lobe(model)  # a glossy lobe the sweep finds flat
+    if width is not None or vanished:
+        seen = (np.empty(0) if vanished
+                else _seen_levels(model, wi, wo, th_data, th, f, wavelengths, sigma))
+        levels = int(seen.size)
         unresolved = levels < MIN_LEVELS
-        if unresolved:
-            codes.append("unresolved_lobe")
-            nxt = th[th > 2.0 * width]
-            gap = f"; the nearest other sample is at θh = {np.degrees(nxt[0]):.3g}°" \
-                if nxt.size else ""
+    if unresolved:
+        codes.append("unresolved_lobe")
+        nxt = order[order > (seen[-1] + LEVEL_RESOLUTION if seen.size else -1.0)]
+        where = ", ".join(f"{np.degrees(t):.3g}°" for t in nxt[:2])
+        gap = f"; the nearest other sample is at θh = {np.degrees(nxt[0]):.3g}°" \
+            if nxt.size else ""
+        advice = ("its width and height are not separately measured (sample denser around "
+                  "the specular peak, or fix the lobe's width)")
+        if vanished:
+            problems.append(
+                "unresolved lobe: the fitted lobe is flat at the specular peak (its height "
+                "went to ~0) and no sample sees a peak: the data's half-vector angles "
+                f"nearest the peak are {where or 'none'}, so a lobe narrower than about "
+                f"half of {np.degrees(nxt[1 if nxt.size > 1 else 0]):.3g}° (HWHM) fits "
+                f"between them unseen; {advice}" if nxt.size else
+                f"unresolved lobe: the fitted lobe is flat and no sample sees it; {advice}")
+        else:
+            noise = (f"{SEEN_SIGMAS:g} sigma" if sigma is not None
+                     else f"{100 * SEEN_FRACTION:g} % of the fitted value")
             problems.append(
                 f"unresolved lobe: its half width at half maximum is "
                 f"{np.degrees(width):.3g}° (θh) at the fitted parameters, but only {levels} "
-                f"distinct half-vector angle(s) of the data lie within 2 HWHM of the peak"
-                f"{gap}: its width and height are not separately measured (sample "
-                "denser around the specular peak, or fix the lobe's width)")
+                f"distinct half-vector angle(s) of the data see it (above {noise}; "
+                f"{MIN_LEVELS} needed){gap}: {advice}")
     if rank < n_free:
         codes.insert(len(codes) - int(unresolved), "rank_deficient")
         line = f"Jacobian rank {rank} < {n_free} free parameters: "
@@ -246,5 +342,38 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
         else:
             line += "some are not determined by the data"
         problems.insert(len(problems) - int(unresolved), line)
+    elif undetermined:
+        n_val = int(np.size(values))
+        why = (f"{n_val} value(s) for {n_free} free parameter(s) leave no residual degrees "
+               "of freedom to scale the covariance (give sigma with absolute_sigma=True, or "
+               "more samples)" if n_val <= n_free else "the covariance is not finite")
+        notes.append(f"standard errors undetermined for {name_labels(undetermined)}: {why}")
     status = ",".join(codes) if codes else "converged"
-    return Diagnosis(status, problems, better, width, levels)
+    return Diagnosis(status, problems, [], width, levels, list(at_bounds), candidates, notes)
+
+
+def loss_hint(diag: Diagnosis, loss: str, tried: dict) -> str | None:
+    """The message naming the first tried loss that helped, or None.
+
+    Parameters
+    ----------
+    diag : Diagnosis
+        The diagnosis of the fit under ``loss``.
+    loss : str
+        The loss of that fit.
+    tried : dict
+        ``{candidate loss: Diagnosis of the same fit under it}``, in the order tried.
+
+    A candidate *helped* when none of the entries ``diag`` found at a bound is at
+    a bound under it (the relative loss frees the albedo a cosine fit pinned at 1).
+    ``diag.better_loss`` is set to that loss.
+    """
+    for cand, other in tried.items():
+        if other is None:
+            continue
+        if not set(diag.at_bound) & set(other.at_bound):
+            diag.better_loss = [cand]
+            return (f"loss={cand!r} was tried: it frees {', '.join(diag.at_bound)} "
+                    f"(status there: {other.status}); the {loss!r} loss is dominated by the "
+                    "peak")
+    return None

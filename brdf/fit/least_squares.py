@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -24,11 +25,11 @@ from scipy.optimize import least_squares
 
 from .._checks import describe
 from .._threads import auto_threads, numba_threads
-from ..errors import BRDFTypeError, BRDFValueError
+from ..errors import BRDFTypeError, BRDFValueError, BRDFWarning
 from . import compiled
 from ._lm import lm_refine
 from .data import as_fit_data
-from .diagnose import bound_limited, diagnose
+from .diagnose import Diagnosis, bound_limited, diagnose, loss_hint
 from .initial import InitInfo, Start, inside, starting_points
 from .layout import Layout, current_values
 from .losses import check_loss, metrics
@@ -330,7 +331,7 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
             run = _release(obj, None, fd, loss, run, central=(jac == "3-point"), ftol=ftol,
                            xtol=xtol, gtol=gtol)
     fit_seconds = time.perf_counter() - t_start
-    return _result(obj, model, run, fit_seconds, absolute_sigma=absolute_sigma,
+    res = _result(obj, model, run, fit_seconds, absolute_sigma=absolute_sigma,
                    measure_eval=measure_eval, options={
                        "spectral": spectral if isinstance(spectral, str) else list(spectral),
                        "fixed": sorted(layout.fixed), "nan_policy": nan_policy, "jac": jac,
@@ -340,6 +341,31 @@ def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, n
                        "analytic_jacobian": obj.use_analytic or plan is not None,
                        "solver": "compiled" if plan is not None else "scipy",
                        "instrument": None if obj.forward is None else obj.forward.description})
+    candidates = res.diagnosis.pop("try_losses", [])
+    if candidates:  # a hint names a loss only when it was tried here and helped
+        kw = dict(fixed=fixed, initial=initial, spectral=spectral, init=init, n_starts=n_starts,
+                  nan_policy=nan_policy, absolute_sigma=None, jac=jac, ftol=ftol, xtol=xtol,
+                  gtol=gtol, max_nfev=max_nfev, grid_per_decade=grid_per_decade,
+                  measure_eval=False, sparse=sparse, seed=seed, solver=solver,
+                  instrument=instrument)
+        diag = Diagnosis(res.fit_status, list(res.diagnosis["problems"]),
+                         at_bound=list(res.diagnosis["at_bound"]))
+        tried = {}
+        for cand in candidates:
+            try:
+                d = _fit(model, fd, cand, **kw).diagnosis
+            except BRDFValueError:  # the loss does not apply to these data (zeros for log)
+                tried[cand] = None
+                continue
+            tried[cand] = Diagnosis(d["status"], at_bound=list(d.get("at_bound", [])))
+            hint = loss_hint(diag, loss, tried)
+            if hint:
+                res.message += f"; {hint}"
+                break
+        res.diagnosis["better_loss"] = list(diag.better_loss)
+        res.diagnosis["tried_losses"] = {k: (None if v is None else v.status)
+                                         for k, v in tried.items()}
+    return res
 
 
 _STATUS = {0: "The maximum number of iterations is exceeded.",
@@ -502,9 +528,12 @@ def _result(obj, model, run, fit_seconds, *, absolute_sigma, measure_eval,
                     at_bounds=bound_limited(layout, u, cov, at_bounds),
                     wavelengths=fd.wavelengths,
                     undetermined=[lab for lab, v in zip(layout.labels, np.diag(cov),
-                                                        strict=True) if not np.isfinite(v)])
+                                                        strict=True) if not np.isfinite(v)],
+                    sigma=None if fd.sigma is None else np.where(fd.mask, fd.sigma, np.nan))
     converged = converged and diag.ok
-    message += "".join(f"; {line}" for line in diag.problems)
+    message += "".join(f"; {line}" for line in diag.problems + diag.notes)
+    for line in diag.notes:
+        warnings.warn(line, BRDFWarning, stacklevel=4)
     return FitResult(
         model=fitted,
         layout=layout,
@@ -536,7 +565,7 @@ def _result(obj, model, run, fit_seconds, *, absolute_sigma, measure_eval,
         absolute_sigma=bool(absolute_sigma),
         at_bounds=at_bounds,
         fit_status=diag.status,
-        diagnosis=diag.to_dict(),
+        diagnosis={**diag.to_dict(), "try_losses": list(diag.try_losses)},
         data_path=fd.path,
         data_provenance=fd.provenance,
         options=options,

@@ -41,7 +41,19 @@ def test_lobe_hwhm_edges():
     assert lobe_hwhm(models.create("blinn_phong", exponent=1.0)) == np.inf  # wider than the sweep
 
 
-@pytest.mark.parametrize("exponent", [1e4, 1e6])
+def test_lobe_seen_on_its_flank_on_the_grid_is_converged():
+    # exponent 1e4 (HWHM 0.67°): the grid's θh = 2.5° level sees the lobe's flank at
+    # 0.05 sr^-1, ~10 sigma; with θh = 0 that is 2 levels: width and height are measured
+    # (issue 27 item 5: counting only θh within 2 HWHM called this recovery unresolved)
+    res = fit("blinn_phong", _grid_data(1e4), measure_eval=False)
+    assert res.converged and res.fit_status == "converged", res.message
+    se = res.stderr
+    assert abs(res.params["exponent"] - 1e4) < 3 * se["exponent"]
+    assert abs(res.params["ks"] - 0.5) < 3 * se["ks"]
+    assert res.diagnosis["peak_levels"] == 2
+
+
+@pytest.mark.parametrize("exponent", [1e6])
 def test_unresolvable_blinn_phong_lobe_is_not_converged(exponent):
     res = fit("blinn_phong", _grid_data(exponent), measure_eval=False)
     assert not res.converged and "unresolved_lobe" in res.fit_status
@@ -61,7 +73,7 @@ def test_resolvable_lobe_on_the_same_plan_is_converged():
 
 @pytest.fixture
 def grid_file(tmp_path):
-    d = _grid_data(1e4)
+    d = _grid_data(1e6)
     path = tmp_path / "bp.h5"
     measure.Dataset(d["wi"], d["wo"], d["values"], d["sigma"]).save(path)
     return path
@@ -70,7 +82,7 @@ def grid_file(tmp_path):
 def test_cli_summary_line_names_the_status(grid_file, capsys):
     rc = main(["fit", str(grid_file), "--model", "blinn_phong"])
     line = capsys.readouterr().out.strip()
-    assert rc == 3 and line.endswith("NOT CONVERGED (unresolved_lobe)")
+    assert rc == 3 and "NOT CONVERGED (rank_deficient,unresolved_lobe)" in line
 
 
 @pytest.mark.slow
@@ -78,7 +90,7 @@ def test_cli_json_carries_the_status(grid_file, capsys):
     path = grid_file
     assert main(["fit", str(path), "--model", "blinn_phong", "--json"]) == 3
     out = json.loads(capsys.readouterr().out)
-    assert out["fit_status"] == "unresolved_lobe" and out["converged"] is False
+    assert "unresolved_lobe" in out["fit_status"] and out["converged"] is False
 
 
 @pytest.mark.slow
@@ -93,7 +105,9 @@ def test_fit_at_a_bound_is_not_converged_and_names_a_better_loss(seed):
         res = fit(start, data, loss, measure_eval=False)
         assert not res.converged and "at_bound" in res.fit_status
         assert "lambert.albedo" in res.message and "loss='relative'" in res.message
-        assert res.diagnosis["better_loss"] == ["relative", "log", "cbrt"]
+        # named only because it was tried here and freed the albedo (issue 27 item 5)
+        assert res.diagnosis["better_loss"] == ["relative"]
+        assert res.diagnosis["tried_losses"]["relative"] is not None
     good = fit(start, data, "relative", measure_eval=False)
     assert good.params["lambert.albedo"] == pytest.approx(0.3, rel=1e-6)
     # the truth sits on alpha's lower bound: reported, but the diffuse part is free
