@@ -12,9 +12,14 @@ instrument in the forward model.  Moves: differential evolution by default
 Every ``check_every`` steps the verdict is taken (Vehtari et al. 2021): the run
 has **converged** when the rank-normalised split R-hat across the ensembles is
 below ``rhat_target`` (1.01) and the bulk and the tail ESS of every parameter
-reach ``ess_target`` (400).  τ (emcee's integrated autocorrelation time) sets the
-burn-in (2 τ_max) and the thinning (τ_min / 2) and is reported with its change
-since the last check and N / τ_max, not judged.  When the budget ``max_steps``
+reach ``ess_target`` (400).  An R-hat that is NaN is named, never hidden in a
+maximum (:func:`rhat_verdict`): for a parameter whose draws are constant over
+every ensemble (pinned at a bound) it is reported beside the verdict ("converged
+(R-hat undefined for X: its chain is constant (at a bound?); ...)"), which is
+taken on the finite R-hat values; a NaN R-hat of varying draws fails it.  τ
+(emcee's integrated autocorrelation time) sets the burn-in (2 τ_max) and the
+thinning (τ_min / 2) and is reported with its change since the last check and
+N / τ_max, not judged.  When the budget ``max_steps``
 is spent first the result says plainly that it has **not converged** and which
 test failed.  The posterior predictive check on held-out samples is part of the
 status: a coverage outside its binomial 99 % range reads "model does not fit the
@@ -57,7 +62,7 @@ from .options import (
 from .posterior import Posterior, predictive_coverage
 from .priors import resolve_priors
 
-__all__ = ["sample", "emcee_moves"]
+__all__ = ["sample", "emcee_moves", "rhat_verdict"]
 
 
 def _split(fd: FitData, holdout: float, rng: np.random.Generator):
@@ -399,10 +404,7 @@ def _verdict(samplers, post: LogPosterior, co: ConvergenceOptions, tau_prev, see
     if post.linear:  # ESS = ensembles x (n - burn) x walkers / τ
         tau[post.linear_idx] = (pooled.shape[0] * pooled.shape[1] * thin
                                 / np.maximum(ess_b[post.linear_idx], 1e-300))
-    reasons = []
-    if not np.all(np.isfinite(rhat)) or np.nanmax(rhat) >= co.rhat_target:
-        reasons.append(f"R-hat max {np.nanmax(rhat) if np.any(np.isfinite(rhat)) else np.nan:.4g}"
-                       f" >= {co.rhat_target:g}")
+    reasons, notes = rhat_verdict(rhat, pooled, post.labels, co.rhat_target)
     if np.min(ess_b) < co.ess_target:
         reasons.append(f"bulk ESS min {np.min(ess_b):.0f} < {co.ess_target:g}")
     if np.min(ess_t) < co.ess_target:
@@ -413,5 +415,58 @@ def _verdict(samplers, post: LogPosterior, co: ConvergenceOptions, tau_prev, see
     report = {"tau_max": tau_max, "n_over_tau": n / tau_max if tau_max > 0 else None,
               "tau_factor": co.tau_factor, "tau_change": change}
     return {"converged": not reasons, "tau": tau, "burn": burn, "thin": thin,
-            "reason": "; ".join(reasons) if reasons else "converged", "draws": pooled,
+            "reason": "; ".join(reasons + notes) if reasons
+            else "; ".join(["converged"] + notes), "draws": pooled,
             "rhat": rhat, "ess": ess_b, "ess_tail": ess_t, "tau_report": report}
+
+
+def rhat_verdict(rhat: np.ndarray, pooled: np.ndarray, labels, target: float) -> tuple:
+    """``(reasons, notes)`` of the R-hat test: failures, and what is reported only.
+
+    The test is taken on the finite R-hat values (max < ``target``).  An R-hat that
+    is NaN is reported as such, by parameter: when that parameter's pooled draws
+    are constant over every ensemble (all equal to the first: pinned at a bound,
+    or fixed by the likelihood), the chains agree trivially and it is a *note*
+    (``"R-hat undefined for X: its chain is constant (at a bound?)"``), not a
+    failure; otherwise (draws that vary but give no R-hat) it is a failure.
+
+    Parameters
+    ----------
+    rhat : ndarray (D,)
+        Rank-normalised split R-hat per parameter.
+    pooled : ndarray (ensembles, draws, D)
+        The diagnosed draws (natural units).
+    labels : sequence of str
+        The D parameter labels.
+    target : float
+        R-hat below which the chains count as mixed (1.01).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = np.random.default_rng(0).normal(size=(4, 100, 2)); d[..., 1] = 0.5
+    >>> reasons, notes = rhat_verdict(np.array([1.003, np.nan]), d, ["a", "b"], 1.01)
+    >>> reasons, notes[0].split(";")[0]
+    ([], 'R-hat undefined for b: its chain is constant (at a bound?)')
+    """
+    rhat = np.asarray(rhat, dtype=float)
+    finite = np.isfinite(rhat)
+    reasons, notes = [], []
+    if finite.any() and np.max(rhat[finite]) >= target:
+        reasons.append(f"R-hat max {np.max(rhat[finite]):.4g} >= {target:g}")
+    undefined = np.flatnonzero(~finite)
+    if undefined.size:
+        flat = pooled.reshape(-1, pooled.shape[-1]) if pooled.size else None
+        const = [j for j in undefined
+                 if flat is not None and flat.shape[0] > 0 and np.all(flat[:, j] == flat[0, j])]
+        other = [j for j in undefined if j not in const]
+        if other:
+            reasons.append("R-hat undefined for " + ", ".join(str(labels[j]) for j in other)
+                           + " (too few draws, or draws that are not finite)")
+        if const:
+            line = ("R-hat undefined for " + ", ".join(str(labels[j]) for j in const)
+                    + ": its chain is constant (at a bound?)")
+            if finite.any() and not reasons:
+                line += f"; the finite R-hat max {np.max(rhat[finite]):.4g} < {target:g}"
+            notes.append(line)
+    return reasons, notes

@@ -124,7 +124,11 @@ class Posterior:
     @property
     def status(self) -> str:
         """The headline: convergence, then whether the model fits the held-out data."""
-        out = "converged" if self.converged else f"NOT CONVERGED ({self.reason})"
+        if self.converged:  # notes beside the verdict (an R-hat undefined at a bound)
+            out = ("converged" if self.reason in ("", "converged")
+                   else f"converged ({self.reason.removeprefix('converged; ')})")
+        else:
+            out = f"NOT CONVERGED ({self.reason})"
         if self.fits is False:
             c = self.coverage
             lo, hi = c["range"]
