@@ -373,7 +373,6 @@ def loss_hint(diag: Diagnosis, loss: str, tried: dict) -> str | None:
             continue
         if not set(diag.at_bound) & set(other.at_bound):
             diag.better_loss = [cand]
-            return (f"loss={cand!r} was tried: it frees {', '.join(diag.at_bound)} "
-                    f"(status there: {other.status}); the {loss!r} loss is dominated by the "
-                    "peak")
+            return (f"loss={cand!r} was tried on these data: it frees "
+                    f"{', '.join(diag.at_bound)} (its fit: {other.status}); refit with it")
     return None

@@ -125,16 +125,21 @@ def test_a_loss_is_named_only_when_tried_and_helping():
     assert diag.better_loss == ["relative"]
 
 
-def test_fit_message_names_no_untried_loss():
-    # a Lambert + GGX fit with the relative loss at a bound: no candidate is tried, none
-    # named (the old hint named 'relative' wherever the loss was absolute; here it is not)
-    wi, wo = _uniform_pairs(200, 3)
+def test_fit_at_a_bound_names_the_loss_it_tried():
+    # Lambert + GGX alpha 1e-4 under the cosine loss: the peak pins the albedo at 1
+    from brdf.measure.truth import lobe_plan
+
     true = models.create("lambert", albedo=0.3) + models.create(
-        "ggx", alpha=0.2, fresnel="schlick", f0=0.04)
-    res = fit(models.create("lambert") + models.create("ggx", fresnel="schlick"),
-              {"wi": wi, "wo": wo, "values": true.eval(wi, wo)}, "relative",
+        "ggx", alpha=1e-4, fresnel="schlick", f0=0.04)
+    wi, wo = lobe_plan(300, 1e-4, seed=0)
+    start = models.create("lambert") + models.create("ggx", fresnel="schlick")
+    res = fit(start, {"wi": wi, "wo": wo, "values": true.eval(wi, wo)}, "cosine",
               measure_eval=False)
-    assert "try loss" not in res.message and res.diagnosis["better_loss"] == []
+    assert "at_bound" in res.fit_status and "lambert.albedo" in res.diagnosis["at_bound"]
+    assert res.diagnosis["tried_losses"] == {"relative": "converged"}  # stopped at the first
+    assert res.diagnosis["better_loss"] == ["relative"]
+    assert "loss='relative' was tried on these data: it frees lambert.albedo" in res.message
+    assert "'log'" not in res.message and "'cbrt'" not in res.message  # untried: unnamed
 
 
 def test_one_sample_fit_names_its_undetermined_standard_error():
