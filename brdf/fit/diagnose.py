@@ -319,9 +319,9 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
             problems.append(
                 "unresolved lobe: the fitted lobe is flat at the specular peak (its height "
                 "went to ~0) and no sample sees a peak: the data's half-vector angles "
-                f"nearest the peak are {where or 'none'}, so a lobe narrower than about "
-                f"half of {np.degrees(nxt[1 if nxt.size > 1 else 0]):.3g}° (HWHM) fits "
-                f"between them unseen; {advice}" if nxt.size else
+                f"nearest the peak are {where}, so a lobe whose half width at half maximum "
+                f"is below ~{0.5 * np.degrees(nxt[min(1, nxt.size - 1)]):.2g}° fits between "
+                f"them unseen; {advice}" if nxt.size else
                 f"unresolved lobe: the fitted lobe is flat and no sample sees it; {advice}")
         else:
             noise = (f"{SEEN_SIGMAS:g} sigma" if sigma is not None
