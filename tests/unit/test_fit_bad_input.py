@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from brdf import models
-from brdf.errors import BRDFError, BRDFKeyError, BRDFTypeError, BRDFValueError
+from brdf.errors import BRDFError, BRDFKeyError, BRDFTypeError, BRDFValueError, BRDFWarning
 from brdf.fit import as_fit_data, fit
 from tests.conftest import random_hemisphere
 
@@ -120,7 +122,13 @@ def test_relative_loss_on_all_zero_data(sample):
 
 def test_degenerate_sizes_give_nan_stderr_not_warnings(sample):
     one = {k: v[:1] for k, v in sample.items()}
-    res = fit("lambert", one, loss="l2")  # 1 value, 1 parameter: no residual variance
+    # 1 value, 1 parameter: no residual variance; said by a BRDFWarning (issue 27), not
+    # by numpy's RuntimeWarnings
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        res = fit("lambert", one, loss="l2")
+    assert [w.category for w in got] == [BRDFWarning]
+    assert "standard errors undetermined for albedo" in str(got[0].message)
     assert np.isnan(res.stderr["albedo"]) and np.isfinite(res.params["albedo"])
 
 
