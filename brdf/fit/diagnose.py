@@ -33,8 +33,10 @@ report, ``to_dict()`` / JSON and the CLI summary line:
     lobe when the profile's height above its floor there exceeds the sample's
     noise: :data:`SEEN_SIGMAS` x its sigma, or without sigma
     :data:`SEEN_FRACTION` of the fitted value there.  A lobe the sweep finds flat
-    (a glossy model whose specular amplitude went to ~0, as when no sample lies
-    near a 1e6 Blinn-Phong peak) is seen nowhere.  Exact recoveries on scattered
+    (a glossy model without a peak at θh = 0 whose f_r varies by less than
+    :data:`SEEN_FRACTION` over the whole sweep: its specular amplitude went to ~0,
+    as when no sample lies near a 1e6 Blinn-Phong peak) is seen nowhere; a wide lobe
+    that rises away from the specular direction is not judged.  Exact recoveries on scattered
     plans are seen on the lobe's flank (GGX alpha 0.01 on 400 uniform pairs: no
     sample within 2 HWHM, the truth recovered to 1e-15) and pass.
 
@@ -301,7 +303,10 @@ def diagnose(model, wi, wo, values, *, loss: str, solver_converged: bool,
     unresolved = False
     th_data = polar_angle(half_vector(wi, wo)).ravel()
     order = np.sort(th_data)
-    vanished = width is None and _has_lobe(model)  # a glossy lobe the sweep finds flat
+    # a glossy lobe the fit flattened: no peak at θh = 0 and the whole sweep varies by
+    # less than the noise floor without sigma (a wide lobe rising off-specular is not)
+    vanished = (width is None and _has_lobe(model)
+                and f.max() - f.min() <= SEEN_FRACTION * np.max(np.abs(f)))
     if width is not None or vanished:
         seen = (np.empty(0) if vanished
                 else _seen_levels(model, wi, wo, th_data, th, f, wavelengths, sigma))

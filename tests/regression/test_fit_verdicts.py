@@ -165,3 +165,16 @@ def test_data_all_below_the_horizon_are_refused():
     wi[0] = [0.0, 0.6, 0.8]
     res = fit("lambert", {"wi": wi, "wo": wo, "values": [0.1, 0.0]}, measure_eval=False)
     assert np.isfinite(res.params["albedo"])
+
+
+def test_wide_lobe_rising_off_specular_is_not_judged_unresolved():
+    # the paper_white Lambert + Beckmann fit (alpha 0.635): f_r at normal incidence is
+    # lowest at the mirror direction (0.408, rising to 0.549 at θh = 0.7): no peak there
+    # to resolve, and it varies by 26 %, far from a flattened lobe
+    from brdf.fit.diagnose import diagnose
+
+    m = models.create("lambert", albedo=0.75) + models.create("beckmann", alpha=0.635, eta=1.85)
+    wi, wo = _uniform_pairs(400, 0)
+    d = diagnose(m, wi, wo, m.eval(wi, wo), loss="cosine", solver_converged=True,
+                 at_bounds=[], rank=3, n_free=3)
+    assert d.status == "converged" and d.peak_levels is None and d.lobe_hwhm is None
