@@ -18,6 +18,16 @@ from ..models.primitives import fresnel_term_grad, geometry_term_grad
 
 _OPTS = dict(error_model="numpy", fastmath=False, cache=True)
 KD, ALPHA, PA, PB = 0, 1, 2, 3  # the roles of the parameters
+#: the loss transform of meta[7]: the residual of a value is r = w (f - y) (LINEAR:
+#: wls, l2, cosine, relative), ln(1 + w f) - ln(1 + w y) (LOG) or
+#: (w f)^(1/3) - (w y)^(1/3) (CBRT), w the cosine for the last two
+#: (brdf.fit.losses.residual_function)
+LINEAR, LOG, CBRT = 0, 1, 2
+#: the row of the plan's rf that holds the cube root's derivative floor (sr^-1):
+#: d (x^(1/3)) / dx is infinite at x = 0, so |x| is bounded below there at
+#: 1e-9 of the largest |y| (brdf.fit.objective.residual_derivative's floor)
+FLOOR = 4
+_LOG_EDGE = -1.0 + 1e-12  # the clamp of brdf.fit.losses._log1p_safe
 #: termination: the cost changed by < FTOL relative, or the step was < XTOL of |u|
 #: (100 x tighter than brdf.fit.fit's default scipy tolerances of 1e-10)
 FTOL = 1e-12
@@ -30,6 +40,49 @@ XTOL = 1e-12
 CREEP_WINDOW = 10
 CREEP_FTOL = 1e-8
 _K = constants(np.float64)  # a global array: numba freezes it into the kernels
+
+
+# ------------------------------------------------------------------- losses
+@njit(inline="always", **_OPTS)
+def _cbrt(x):
+    """The real cube root (odd)."""
+    return math.copysign(abs(x) ** (1.0 / 3.0), x)
+
+
+@njit(inline="always", **_OPTS)
+def _residual(tr, wv, f, yv, floor):
+    """(r, dr/df) of one value under the loss transform ``tr`` (:data:`LINEAR`,
+    :data:`LOG`, :data:`CBRT`); ``wv`` its weight (the cosine for LOG, CBRT), ``floor``
+    the lower bound of |w f| in the cube root's derivative."""
+    if tr == LINEAR:
+        return wv * (f - yv), wv
+    x = wv * f
+    if tr == LOG:
+        ty = math.log1p(max(wv * yv, _LOG_EDGE))
+        if x > _LOG_EDGE:
+            return math.log1p(x) - ty, wv / (1.0 + x)
+        return math.log1p(_LOG_EDGE) - ty, 0.0
+    c = _cbrt(max(abs(x), floor))
+    return _cbrt(x) - _cbrt(wv * yv), wv / (3.0 * c * c)
+
+
+@njit(inline="always", **_OPTS)
+def _linear_weight(tr, wv, yv, floor):
+    """The weight of a value in the linear amplitude solve: dr/df at f = y (the loss
+    linearised about the data), |w y| bounded below at ``floor``."""
+    if tr == LINEAR:
+        return wv
+    x = max(wv * yv, floor)
+    if tr == LOG:
+        return wv / (1.0 + x)
+    c = _cbrt(x)
+    return wv / (3.0 * c * c)
+
+
+def derivative_floor(y: np.ndarray) -> float:
+    """:data:`FLOOR`'s value for the targets ``y`` (0 where masked): 1e-9 of the largest
+    |y|, at least 1e-300 (as :func:`brdf.fit.losses.relative_floor`)."""
+    return max(1e-9 * float(np.max(np.abs(y), initial=0.0)), 1e-300)
 
 
 # --------------------------------------------------------------- transforms
@@ -122,6 +175,8 @@ def _accumulate(u, wi, wo, y, w, meta, ri, rf, fixed, want, A, g, th, dth, cols,
     """0.5 * sum r^2 at u; with ``want`` also A = J^T J and g = J^T r (J in u)."""
     has_d, has_s, dist, corr, kind, lw, p = (meta[0], meta[1], meta[2], meta[3], meta[4],
                                               meta[5], meta[6])
+    tr = meta[7]
+    floor = rf[FLOOR, 0]
     K = _K
     _params(u, ri, rf, fixed, kind, lw, th, dth, cols)
     for j in range(lw):
@@ -160,7 +215,7 @@ def _accumulate(u, wi, wo, y, w, meta, ri, rf, fixed, want, A, g, th, dth, cols,
                 if has_s:
                     F, d1, d2 = fresnel_term_grad(kind, cc, fr[0, j], fr[1, j], K)
                     f += gg * F
-            res = wv * (f - y[n, j])
+            res, wv = _residual(tr, wv, f, y[n, j], floor)  # wv: dr/df from here
             cost += res * res
             if not want or not above:
                 continue
@@ -309,5 +364,7 @@ def lm_refine(u0, max_it, wi, wo, y, w, meta, ri, rf, fixed):
             np.zeros((4, lw)), np.zeros((4, lw)), np.zeros((4, lw), np.int64),
             np.zeros((6, lw)))
     u = np.array(u0, dtype=float, copy=True)
+    rf = np.array(rf, dtype=float, copy=True)
+    rf[FLOOR, 0] = derivative_floor(y)
     cost, it, status, ev = _lm(u, int(max_it), wi, wo, y, w, meta, ri, rf, fixed, work)
     return u, float(cost), int(it), int(status), int(ev)

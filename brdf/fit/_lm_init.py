@@ -12,7 +12,7 @@ import numpy as np
 
 from .._jit import njit
 from ..models.primitives import fresnel_term_grad, geometry_term
-from ._lm import _K, _OPTS, ALPHA, KD, PA, PB, _fresnel_chain
+from ._lm import _K, _OPTS, ALPHA, FLOOR, KD, PA, PB, _fresnel_chain, _linear_weight, _residual
 
 #: golden-section steps of the polish: the bracket (two grid steps) shrinks 0.618^20 =
 #: 7e-5 of it, a start well inside the refinement's quadratic convergence
@@ -51,7 +51,11 @@ def _amplitudes(wi, wo, y, w, meta, ri, rf, th, gg, cc, sums):
     """Solve the linear amplitudes (albedo, Schlick f0) into th at the other th values.
 
     Per band when either is per band (a shared one then takes the mean over bands,
-    as brdf.fit.initial.solve_linear), else one joint system.
+    as brdf.fit.initial.solve_linear), else one joint system.  Under the log and
+    cube-root losses the residual is linearised about the data
+    (:func:`brdf.fit._lm._linear_weight`, its floor 1e-3 of the largest |w y|), so the
+    amplitudes are those of a weighted least squares that weights the small values as
+    the compressed loss does.
     """
     has_d, has_s, kind, lw = meta[0], meta[1], meta[4], meta[5]
     K = _K
@@ -60,6 +64,13 @@ def _amplitudes(wi, wo, y, w, meta, ri, rf, th, gg, cc, sums):
     if not lin_d and not lin_f:
         return
     per_band = (lin_d and ri[KD, 2] == 1) or (lin_f and ri[PA, 2] == 1)
+    tr = meta[7]
+    floor = 0.0
+    if tr != 0:
+        for n in range(wi.shape[0]):
+            for j in range(lw):
+                floor = max(floor, abs(w[n, j] * y[n, j]))
+        floor = max(1e-3 * floor, 1e-300)
     for j in range(lw):
         for t in range(5):
             sums[j, t] = 0.0
@@ -87,7 +98,8 @@ def _amplitudes(wi, wo, y, w, meta, ri, rf, th, gg, cc, sums):
                 else:
                     off += gg[n] * fresnel_term_grad(kind, cc[n], th[4, j], th[5, j], K)[0]
             t = y[n, j] - off
-            w2 = wv * wv
+            wl = _linear_weight(tr, wv, y[n, j], floor)
+            w2 = wl * wl
             jj = j if per_band else 0
             sums[jj, 0] += w2 * b1 * b1
             sums[jj, 1] += w2 * b1 * b2
@@ -174,7 +186,7 @@ def _point_cost(wi, wo, y, w, meta, ri, rf, th0, vals, th, gg, cc, sums):
                     f += th[KD, j] * K[5]
                 if has_s:
                     f += gg[n] * fresnel_term_grad(kind, cc[n], th[4, j], th[5, j], K)[0]
-            r = w[n, j] * (f - y[n, j])
+            r = _residual(meta[7], w[n, j], f, y[n, j], rf[FLOOR, 0])[0]
             cost += r * r
     return 0.5 * cost
 

@@ -49,14 +49,31 @@ from numba import prange
 
 from .._jit import njit
 from ..models.kernels import FRESNEL_KINDS
-from ._lm import _OPTS, ALPHA, FTOL, KD, PA, PB, XTOL, _accumulate, _free, _lm
+from ._lm import (
+    _OPTS,
+    ALPHA,
+    CBRT,
+    FLOOR,
+    FTOL,
+    KD,
+    LINEAR,
+    LOG,
+    PA,
+    PB,
+    XTOL,
+    _accumulate,
+    _free,
+    _lm,
+)
 from ._lm_init import GOLDEN_STEPS, _grid_cost, _polish
 
 __all__ = ["Plan", "plan", "solve", "solve_many", "weights", "LOSSES", "MODELS", "FTOL",
            "XTOL", "GOLDEN_STEPS", "RACE_FACTOR", "POLISH_FACTOR"]
 
-#: losses whose residual is weights * (f - y), which the compiled solver covers
-LOSSES = ("wls", "l2", "cosine", "relative")
+#: the losses the compiled solver covers: those whose residual is weights * (f - y),
+#: and the log and cube root of the cosine-weighted f_r (their transform in meta[7])
+LOSSES = ("wls", "l2", "cosine", "relative", "log", "cbrt")
+_TRANSFORM = {"log": LOG, "cbrt": CBRT}
 #: the lobes it covers (alone, or lambert + one microfacet lobe)
 MODELS = ("lambert", "ggx", "beckmann")
 RACE_ITERATIONS = 15
@@ -77,6 +94,13 @@ def _solve_one(wi, wo, y, w, meta, ri, rf, fixed, th0, gvals, gsize, n_starts, m
     Returns (cost, iterations, status, model evaluations over the data)."""
     lw, p = meta[5], meta[6]
     n = wi.shape[0]
+    rf = rf.copy()  # the cube root's derivative floor, from this problem's data
+    ymax = 0.0
+    for i in range(n):
+        for j in range(lw):
+            if w[i, j] != 0.0:
+                ymax = max(ymax, abs(y[i, j]))
+    rf[FLOOR, 0] = max(1e-9 * ymax, 1e-300)
     th = np.zeros((6, lw))
     gg = np.zeros(n)
     cc = np.zeros(n)
@@ -220,10 +244,12 @@ def _solve_block(wi, wo, y, w, counts, meta, ri, rf, fixed, th0, gvals, gsize, n
                                   A_out[t])
         cost_out[t], nit_out[t], status_out[t] = c, it, st
         used = (w[t, :m] != 0.0).astype(np.float64)
+        plain = meta.copy()
+        plain[7] = LINEAR
         p = u_out.shape[1]
         A = np.zeros((p, p))
         g = np.zeros(p)
-        ss_out[t] = 2.0 * _accumulate(u_out[t], wi[t, :m], wo[t, :m], y[t, :m], used, meta, ri,
+        ss_out[t] = 2.0 * _accumulate(u_out[t], wi[t, :m], wo[t, :m], y[t, :m], used, plain, ri,
                                       rf, fixed, False, A, g, np.zeros((4, lw)),
                                       np.zeros((4, lw)), np.zeros((4, lw), np.int64),
                                       np.zeros((6, lw)))
@@ -247,9 +273,9 @@ def _solve_block_parallel(wi, wo, y, w, counts, meta, ri, rf, fixed, th0, gvals,
 class Plan:
     """The arrays of one layout for the compiled solver (see :func:`plan`)."""
 
-    meta: np.ndarray  # has_d, has_s, dist, corr, kind, L, P
+    meta: np.ndarray  # has_d, has_s, dist, corr, kind, L, P, loss transform
     ri: np.ndarray  # (4, 5) free, first column, per band, map kind, log
-    rf: np.ndarray  # (4, 4) fitted-space bounds a, b; natural bounds lo, hi
+    rf: np.ndarray  # (5, 4) fitted-space bounds a, b; natural bounds lo, hi; FLOOR row
     fixed: np.ndarray  # (4, L) values of the roles not fitted
     th0: np.ndarray  # (4, L) start values
     gvals: np.ndarray  # (4, G) grid values of the non-linear roles
@@ -304,7 +330,7 @@ def plan(layout, loss: str, *, per_decade: int = 4) -> Plan | None:
             roles[table[p.name]] = prefix + p.name
     entries = {e.name: e for e in layout.entries}
     ri = np.zeros((4, 5), np.int64)
-    rf = np.zeros((4, 4))
+    rf = np.zeros((5, 4))
     fixed = np.zeros((4, lw))
     th0 = np.zeros((4, lw))
     gvals_list: dict[int, np.ndarray] = {}
@@ -340,12 +366,14 @@ def plan(layout, loss: str, *, per_decade: int = 4) -> Plan | None:
     for r, g in gvals_list.items():
         gvals[r, :g.size] = g
         gsize[r] = g.size
-    meta = np.array([has_d, has_s, dist, corr, kind, lw, layout.n_free], np.int64)
+    meta = np.array([has_d, has_s, dist, corr, kind, lw, layout.n_free,
+                     _TRANSFORM.get(loss, LINEAR)], np.int64)
     return Plan(meta, ri, rf, fixed, th0, gvals, gsize, roles)
 
 
 def weights(loss: str, data) -> tuple[np.ndarray, np.ndarray]:
-    """(y, w), (N, L) C-contiguous: the residual is w * (f - y), 0 where masked."""
+    """(y, w), (N, L) C-contiguous, w 0 where masked: the residual is w * (f - y), or for
+    the log and cbrt losses g(w f) - g(w y) with w the cosine (see :data:`LOSSES`)."""
     from .losses import relative_floor
 
     y = data.values if data.values.ndim == 2 else data.values[:, None]
@@ -353,7 +381,7 @@ def weights(loss: str, data) -> tuple[np.ndarray, np.ndarray]:
     if loss == "wls":
         s = data.sigma if data.sigma.ndim == 2 else data.sigma[:, None]
         w = 1.0 / np.where(m, s, 1.0)
-    elif loss == "cosine":
+    elif loss in ("cosine", "log", "cbrt"):
         w = np.broadcast_to(np.maximum(data.wi[:, 2], 0.0)[:, None], y.shape)
     elif loss == "relative":
         w = 1.0 / np.maximum(np.abs(y), relative_floor(data))

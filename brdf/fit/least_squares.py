@@ -2,8 +2,8 @@
 
 The optimiser (``solver="auto"``, the default) is the compiled Levenberg-Marquardt
 solver of :mod:`brdf.fit.compiled` for the models it covers (Lambert, isotropic GGX
-and Beckmann, Lambert + one of them, with the ``wls``, ``l2``, ``cosine`` and
-``relative`` losses, the default initialisation, an analytic Jacobian and no
+and Beckmann, Lambert + one of them, with any loss of :mod:`brdf.fit.losses`, the
+default initialisation, an analytic Jacobian and no
 instrument), else :func:`scipy.optimize.least_squares` (``method="trf"``), which also
 runs where the compiled fit ends on a bound or its iteration budget (the lower cost
 is kept).  Both work on the free variables of :mod:`brdf.fit.transforms` (bounds by
@@ -206,8 +206,8 @@ def fit(
     solver : {"auto", "compiled", "scipy"}
         ``"auto"``: the compiled Levenberg-Marquardt solver of :mod:`brdf.fit.compiled`
         (initialisation included) where it covers the model, layout and loss (lambert,
-        isotropic ggx / beckmann and lambert + one of them; ``wls``, ``l2``,
-        ``cosine``, ``relative``; ``init="auto"``; an analytic ``jac``), else scipy's
+        isotropic ggx / beckmann and lambert + one of them; any loss;
+        ``init="auto"``; an analytic ``jac``), else scipy's
         ``trf``; ``"compiled"`` requires it; ``"scipy"`` never uses it.
     instrument : bool
         Average the model over the dataset's declared apertures as the instrument

@@ -65,11 +65,11 @@ def test_noise_free_per_band_recovery():
 def test_plan_covers_only_the_common_lobes():
     data = as_fit_data(_problem(models.create("lambert") + models.create("ggx")))
     for model, loss in [("lambert+ggx", "wls"), ("ggx", "l2"), ("lambert", "cosine"),
-                        ("beckmann", "relative")]:
+                        ("beckmann", "relative"), ("lambert+ggx", "log"),
+                        ("lambert+beckmann", "cbrt")]:
         m = fit.resolve_model(model)
         assert compiled.plan(Layout(m, data.wavelengths), loss) is not None
-    for model, loss in [("lambert+ggx", "log"), ("lambert+phong", "wls"),
-                        ("ggx+ggx", "wls")]:
+    for model, loss in [("lambert+phong", "wls"), ("ggx+ggx", "wls")]:
         m = fit.resolve_model(model)
         assert compiled.plan(Layout(m, data.wavelengths), loss) is None
     aniso = models.create("ggx", alpha_x=0.1, alpha_y=0.2)
