@@ -29,7 +29,7 @@ from .layout import Entry
 from .losses import relative_floor
 from .objective import Objective
 
-__all__ = ["Start", "starting_points"]
+__all__ = ["Start", "starting_points", "fresnel_families", "FRESNEL_FAMILIES"]
 
 
 @dataclass
@@ -433,3 +433,67 @@ def _polish(obj: Objective, s: Start, lin, probes, nonlin, max_nfev: int) -> Sta
         return s
     vals = values_of(sol.x)
     return Start({k: vals[k] for k in s.values}, float(sol.cost), s.coords)
+
+
+#: the Fresnel families tried for the microfacet lobes of a model given by a spec that
+#: leaves the Fresnel free (:func:`fresnel_families`), the spec's own family first
+FRESNEL_FAMILIES = ("dielectric", "schlick", "conductor")
+_FRESNEL_PARAMS = ("eta", "k", "f0")
+_MICROFACET = ("ggx", "beckmann")
+
+
+def fresnel_families(spec, model, fixed=None, initial=None) -> list:
+    """The other Fresnel families of ``model``'s microfacet lobes, as models to fit too.
+
+    A spec such as ``"lambert+ggx"`` leaves the Fresnel free: the parser gives a coated
+    lobe (dielectric), which cannot reach a strong coloured specular (F0 0.9 in one
+    band needs eta ~ 37) and then drains the diffuse albedo to its bound of 0 to pay for
+    the colour.  Schlick's F0 per band and a conductor reach it.
+
+    Parameters
+    ----------
+    spec : any
+        What the caller passed as the model; only a string without ``fresnel`` in it
+        leaves the Fresnel free.
+    model : model
+        ``spec`` resolved (:func:`brdf.fit.least_squares.resolve_model`).
+    fixed, initial : mapping or iterable, optional
+        The fit's fixed and initial values: naming a Fresnel parameter (``eta``, ``k``,
+        ``f0``) pins the family.
+
+    Returns
+    -------
+    list of model
+        One model per other family of :data:`FRESNEL_FAMILIES` (every microfacet lobe
+        switched, its roughness and shadowing kept), or ``[]``.
+    """
+    from .. import models
+
+    if not isinstance(spec, str) or "fresnel" in spec.lower():
+        return []
+    named = [str(n) for n in (*(fixed or ()), *(initial or ()))]
+    if any(n.rsplit(".", 1)[-1].split("[")[0] in _FRESNEL_PARAMS for n in named):
+        return []
+    is_sum = getattr(model, "name", "") == "sum"
+    comps = list(model.components) if is_sum else [model]
+    lobes = [i for i, c in enumerate(comps) if getattr(c, "name", "") in _MICROFACET]
+    if not lobes:
+        return []
+    own = comps[lobes[0]].options.get("fresnel")
+    out = []
+    for family in FRESNEL_FAMILIES:
+        if family == own:
+            continue
+        new = list(comps)
+        for i in lobes:
+            c = comps[i]
+            opts = {k: v for k, v in c.options.items() if k != "fresnel"}
+            vals = {k: v for k, v in c.values.items() if k not in _FRESNEL_PARAMS}
+            new[i] = models.create(c.name, fresnel=family, **opts, **vals)
+        alt = new[0]
+        for c in new[1:]:
+            alt = alt + c
+        if is_sum and list(alt.labels) != list(model.labels):
+            return []
+        out.append(alt)
+    return out

@@ -14,6 +14,7 @@ differences for other models); the starting points come from :mod:`brdf.fit.init
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Iterable, Mapping
@@ -29,7 +30,7 @@ from . import compiled
 from ._lm import lm_refine
 from .data import as_fit_data
 from .diagnose import bound_limited, diagnose
-from .initial import InitInfo, Start, inside, starting_points
+from .initial import InitInfo, Start, fresnel_families, inside, starting_points
 from .layout import Layout, current_values
 from .losses import check_loss, metrics
 from .objective import Objective
@@ -255,10 +256,33 @@ def fit(
                     instrument=instrument)
 
 
-def _fit(model_or_name, fd, loss, *, fixed, initial, spectral, init, n_starts, nan_policy,
-         absolute_sigma, jac, ftol, xtol, gtol, max_nfev, grid_per_decade, measure_eval,
-         sparse, seed, solver, instrument) -> FitResult:
+def _fit(model_or_name, fd, loss, **kw) -> FitResult:
+    """One fit, or where the spec leaves the Fresnel free and that fit ends on a bound or
+    unconverged, one per Fresnel family (:func:`brdf.fit.initial.fresnel_families`), the
+    lowest BIC kept; ``options["fresnel_families"]`` then holds each family's BIC."""
     model = resolve_model(model_or_name)
+    res = _fit_one(model, fd, loss, **kw)
+    if res.converged and not res.at_bounds:
+        return res
+    alts = fresnel_families(model_or_name, model, kw.get("fixed"), kw.get("initial"))
+    if not alts:
+        return res
+    tried = {_family(res.model): res}
+    for alt in alts:
+        tried[_family(alt)] = _fit_one(alt, fd, loss, **kw)
+    best = min(tried.values(), key=lambda r: r.bic if math.isfinite(r.bic) else math.inf)
+    best.options["fresnel_families"] = {k: float(r.bic) for k, r in tried.items()}
+    return best
+
+
+def _family(model) -> str:
+    comps = model.components if getattr(model, "name", "") == "sum" else [model]
+    return ",".join(str(c.options.get("fresnel")) for c in comps if "fresnel" in c.options)
+
+
+def _fit_one(model, fd, loss, *, fixed, initial, spectral, init, n_starts, nan_policy,
+             absolute_sigma, jac, ftol, xtol, gtol, max_nfev, grid_per_decade, measure_eval,
+             sparse, seed, solver, instrument) -> FitResult:
     loss = check_loss(loss, fd)
     layout = Layout(model, fd.wavelengths, fixed=fixed, spectral=spectral, initial=initial,
                     band_labels=fd.channels)
