@@ -75,8 +75,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "fit vs the measured material, beside D65; any spectra light: "
                              "FL11 (default), LED-B3, A, ...)")
     parser.add_argument("--max-seconds", type=float, default=None, metavar="S",
-                        help="--model auto: wall-time budget of the whole ladder; models not "
-                             "begun when it is spent are listed as skipped")
+                        help="wall-time budget: --model auto, of the whole ladder (models "
+                             "not begun when it is spent are listed as skipped); one model, "
+                             "of its fit (the best point so far is kept and reported "
+                             "NOT CONVERGED (time_budget))")
     parser.add_argument("--plot", metavar="PNG", help="error vs run time plot (PNG)")
     parser.add_argument("--report", action="store_true", help="print the full report() text")
     add_json_flag(parser)
@@ -169,7 +171,12 @@ def run(args: argparse.Namespace) -> int:
         if args.plot:
             comp.plot(args.plot)
     else:
-        results, failed, comp = [fitmod.fit(names[0], _data(args), **options)], [], None
+        # the spec's text (validated above) rather than its model: a spec that leaves the
+        # Fresnel free lets the fit try the other Fresnel families (fit.initial)
+        spec = args.model[0] if isinstance(args.model[0], str) else names[0]
+        results = [fitmod.fit(spec, _data(args), max_seconds=args.max_seconds,
+                              progress=not args.quiet and not args.json, **options)]
+        failed, comp = [], None
     _verdicts(args, results)
     if args.output:
         for r in results:

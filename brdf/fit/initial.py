@@ -364,7 +364,12 @@ def starting_points(
             p[e.name] = np.full(e.size, v) if e.name in layout.band_names else v
         points.append(p)
         coords.append(row)
+    clock = getattr(obj, "clock", None)  # the fit's time budget and progress line
     for p, c in zip(points, coords, strict=True):
+        if clock is not None:
+            clock.tick()
+            if cands and clock.over():
+                break  # the time budget is spent: the grid points ranked so far
         vals = {**layout.fixed, **p}
         try:
             if lin:
@@ -382,7 +387,7 @@ def starting_points(
             break
         if all(s.coords.size == 0 or np.max(np.abs(s.coords - c.coords)) > 0.15 for c in chosen):
             chosen.append(s)
-    if lin and nonlin and polish_nfev > 0:
+    if lin and nonlin and polish_nfev > 0 and not (clock is not None and clock.over()):
         chosen = [_polish(obj, s, lin, probes, nonlin, polish_nfev) for s in chosen]
         chosen.sort(key=lambda s: s.cost)
     for s in chosen:  # keep starts off the flat ends of the logistic maps
@@ -464,8 +469,9 @@ def fresnel_families(spec, model, fixed=None, initial=None) -> list:
     Returns
     -------
     list of model
-        One model per other family of :data:`FRESNEL_FAMILIES` (every microfacet lobe
-        switched, its roughness and shadowing kept), or ``[]``.
+        One model per other family of :data:`FRESNEL_FAMILIES` (the model's one
+        microfacet lobe switched, its roughness and shadowing kept), or ``[]`` (also for
+        sums of several microfacet lobes).
     """
     from .. import models
 
@@ -477,8 +483,8 @@ def fresnel_families(spec, model, fixed=None, initial=None) -> list:
     is_sum = getattr(model, "name", "") == "sum"
     comps = list(model.components) if is_sum else [model]
     lobes = [i for i, c in enumerate(comps) if getattr(c, "name", "") in _MICROFACET]
-    if not lobes:
-        return []
+    if len(lobes) != 1:  # one lobe (the compiled solver's fast case); sums of lobes pay
+        return []  # a scipy fit per family (18-33 s each on the RGL files)
     own = comps[lobes[0]].options.get("fresnel")
     out = []
     for family in FRESNEL_FAMILIES:

@@ -103,6 +103,50 @@ def time_eval(model, data, *, batch: int = EVAL_BATCH, min_seconds: float = 0.05
     return best / wi.shape[0]
 
 
+class _OutOfTime(Exception):
+    """The fit's time budget is spent (raised from a residual evaluation)."""
+
+
+class _Clock:
+    """A fit's time budget and progress line: the lowest-cost point evaluated so far."""
+
+    def __init__(self, deadline: float | None, progress: bool, name: str):
+        self.deadline = deadline
+        self.spent = False
+        self.best_u, self.best_cost = None, math.inf
+        self._bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            self._bar = tqdm(desc=f"fit {name}", unit=" evals", leave=False)
+
+    def record(self, u, r) -> None:
+        """Note one evaluation; raise :class:`_OutOfTime` once the budget is spent."""
+        cost = 0.5 * float(r @ r)
+        if cost < self.best_cost:
+            self.best_u, self.best_cost = np.array(u, copy=True), cost
+        if self._bar is not None:
+            self._bar.update(1)
+            self._bar.set_postfix_str(f"cost {self.best_cost:.6g}", refresh=False)
+        if self.over():
+            raise _OutOfTime
+
+    def tick(self) -> None:
+        """Note one evaluation outside scipy (the initialisation's grid)."""
+        if self._bar is not None:
+            self._bar.update(1)
+
+    def over(self) -> bool:
+        """Whether the budget is spent (and note it)."""
+        if self.deadline is not None and time.perf_counter() >= self.deadline:
+            self.spent = True
+        return self.spent
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
 class _Problem:
     """Residual / Jacobian callables for scipy with a one-entry cache."""
 
@@ -110,10 +154,13 @@ class _Problem:
         self.obj, self.central = obj, central
         self._x, self._r = None, None
         self.njev = 0
+        self.clock = getattr(obj, "clock", None)
 
     def fun(self, u):
         r = self.obj.residuals(u)
         self._x, self._r = np.array(u, copy=True), r
+        if self.clock is not None:
+            self.clock.record(u, r)
         return r
 
     def jac(self, u):
@@ -123,7 +170,26 @@ class _Problem:
 
 
 def _run(problem: _Problem, u0, **kw):
-    return least_squares(problem.fun, u0, jac=problem.jac, method="trf", x_scale="jac", **kw)
+    """scipy's trf; once the time budget is spent, the lowest-cost point evaluated so far
+    (status 0, as an exhausted evaluation budget)."""
+    clock = problem.clock
+    if clock is not None and clock.spent:
+        u0 = clock.best_u if clock.best_u is not None else u0
+        r = problem.obj.residuals(u0)
+        return _Stopped(np.array(u0, copy=True), 0.5 * float(r @ r), 1)
+    try:
+        return least_squares(problem.fun, u0, jac=problem.jac, method="trf", x_scale="jac",
+                             **kw)
+    except _OutOfTime:
+        return _Stopped(clock.best_u, clock.best_cost, 1)
+
+
+class _Stopped:
+    """What :func:`_run` returns when the time budget stopped scipy (its result's fields)."""
+
+    def __init__(self, x, cost, nfev):
+        self.x, self.cost, self.nfev = x, cost, nfev
+        self.status, self.message = 0, "the time budget was spent"
 
 
 def fit(
@@ -150,6 +216,8 @@ def fit(
     seed: int = 0,
     solver: str = "auto",
     instrument: bool = False,
+    max_seconds: float | None = None,
+    progress: bool = False,
 ) -> FitResult:
     """Fit a model (or a sum of lobes) to a measurement dataset, table or file.
 
@@ -213,6 +281,15 @@ def fit(
     instrument : bool
         Average the model over the dataset's declared apertures as the instrument
         measured it (:func:`_instrument_forward`); the scipy path.  Default False.
+    max_seconds : float, optional
+        Wall-time budget of the optimisation (s, > 0).  Checked at every model
+        evaluation of the scipy path (the compiled solver's fits take well under a
+        second): when it is spent the lowest-cost point evaluated so far is kept and
+        the result is unfinished (``converged`` False, ``fit_status`` beginning
+        ``time_budget``).  Default None: no budget.
+    progress : bool
+        A tqdm progress line over the scipy path's model evaluations with the lowest
+        cost so far.  Default False.
 
     Returns
     -------
@@ -246,6 +323,10 @@ def fit(
         raise BRDFValueError(f"solver must be one of {SOLVERS}; got {solver!r}")
     if not isinstance(n_starts, int | np.integer) or n_starts < 1:
         raise BRDFValueError(f"n_starts must be an integer >= 1; got {n_starts!r}")
+    if max_seconds is not None and not (isinstance(max_seconds, int | float | np.number)
+                                        and math.isfinite(max_seconds) and max_seconds > 0):
+        raise BRDFValueError(f"max_seconds must be a finite number of seconds > 0 or None; "
+                             f"got {max_seconds!r}")
     fd = as_fit_data(data, nan_policy=nan_policy)
     with numba_threads(auto_threads(threads, fd.n_values)):
         return _fit(model_or_name, fd, loss, fixed=fixed, initial=initial, spectral=spectral,
@@ -253,7 +334,9 @@ def fit(
                     absolute_sigma=absolute_sigma, jac=jac, ftol=ftol, xtol=xtol, gtol=gtol,
                     max_nfev=max_nfev, grid_per_decade=grid_per_decade,
                     measure_eval=measure_eval, sparse=sparse, seed=seed, solver=solver,
-                    instrument=instrument)
+                    instrument=instrument,
+                    deadline=None if max_seconds is None
+                    else time.perf_counter() + float(max_seconds), progress=progress)
 
 
 def _fit(model_or_name, fd, loss, **kw) -> FitResult:
@@ -269,6 +352,8 @@ def _fit(model_or_name, fd, loss, **kw) -> FitResult:
         return res
     tried = {_family(res.model): res}
     for alt in alts:
+        if kw.get("deadline") is not None and time.perf_counter() >= kw["deadline"]:
+            break  # the time budget is spent: the families not begun are not fitted
         tried[_family(alt)] = _fit_one(alt, fd, loss, **kw)
     best = min(tried.values(), key=lambda r: r.bic if math.isfinite(r.bic) else math.inf)
     best.options["fresnel_families"] = {k: float(r.bic) for k, r in tried.items()}
@@ -282,7 +367,7 @@ def _family(model) -> str:
 
 def _fit_one(model, fd, loss, *, fixed, initial, spectral, init, n_starts, nan_policy,
              absolute_sigma, jac, ftol, xtol, gtol, max_nfev, grid_per_decade, measure_eval,
-             sparse, seed, solver, instrument) -> FitResult:
+             sparse, seed, solver, instrument, deadline, progress) -> FitResult:
     loss = check_loss(loss, fd)
     layout = Layout(model, fd.wavelengths, fixed=fixed, spectral=spectral, initial=initial,
                     band_labels=fd.channels)
@@ -323,6 +408,8 @@ def _fit_one(model, fd, loss, *, fixed, initial, spectral, init, n_starts, nan_p
         compiled.solve(plan, fd.subset(np.arange(min(2, fd.n_samples))), loss, n_starts=1,
                        max_it=1)
     t_start = time.perf_counter()
+    obj.clock = _Clock(deadline, progress, "+".join(
+        getattr(c, "name", "model") for c in getattr(model, "components", [model])))
     if plan is not None:
         sparse_choice, obj.use_sparse = obj.use_sparse, False  # the covariance: dense SVD
         run = _optimise_compiled(plan, fd, loss, n_starts, max_nfev)
@@ -354,6 +441,11 @@ def _fit_one(model, fd, loss, *, fixed, initial, spectral, init, n_starts, nan_p
             run = _release(obj, None, fd, loss, run, central=(jac == "3-point"), ftol=ftol,
                            xtol=xtol, gtol=gtol)
     fit_seconds = time.perf_counter() - t_start
+    obj.clock.close()
+    if obj.clock.spent:
+        run = {**run, "status": 0, "time_budget": True,
+               "message": f"the time budget was spent after {fit_seconds:.3g} s: the lowest "
+                          "cost evaluated so far is kept, unfinished"}
     return _result(obj, model, run, fit_seconds, absolute_sigma=absolute_sigma,
                    measure_eval=measure_eval, options={
                        "spectral": spectral if isinstance(spectral, str) else list(spectral),
@@ -469,7 +561,10 @@ def _release(obj, plan, fd, loss, run, *, central, ftol, xtol, gtol) -> dict:
     layout = obj.layout
     shared = np.array([i for e in layout.entries if e.name not in layout.band_names
                        for i in range(e.start, e.start + e.size)], dtype=np.int64)
+    clock = getattr(obj, "clock", None)
     for _ in range(RELEASE_ROUNDS):
+        if clock is not None and clock.over():
+            break  # the time budget is spent
         u1 = release_bands(obj, run["u"])
         if u1 is None:
             break
@@ -559,7 +654,8 @@ def _result(obj, model, run, fit_seconds, *, absolute_sigma, measure_eval,
               "start_values": _plain(current_values(model))},
         absolute_sigma=bool(absolute_sigma),
         at_bounds=at_bounds,
-        fit_status=diag.status,
+        fit_status=(",".join(["time_budget"] + [c for c in diag.status.split(",") if c not in (
+            "converged", "not_converged")]) if run.get("time_budget") else diag.status),
         diagnosis=diag.to_dict(),
         data_path=fd.path,
         data_provenance=fd.provenance,
