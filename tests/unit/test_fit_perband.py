@@ -90,10 +90,11 @@ def test_noisy_conductor_per_band_recovers_the_truth_within_its_standard_errors(
 def test_scipy_path_gets_the_same_per_band_optimum():
     truth = _truth("aluminium", 0.2)
     data = _campaign(truth, 0.2, 4, noise=False)
-    res = fit.fit(START, data, loss="cbrt", measure_eval=False)  # not compiled: scipy's trf
-    assert res.options["solver"] == "scipy"
-    for name, v in truth.values.items():
-        np.testing.assert_allclose(res.params[name], v, rtol=1e-6, err_msg=name)
+    for solver in ("scipy", "compiled"):  # scipy's trf, and the compiled cube-root loss
+        res = fit.fit(START, data, loss="cbrt", measure_eval=False, solver=solver)
+        assert res.options["solver"] == solver
+        for name, v in truth.values.items():
+            np.testing.assert_allclose(res.params[name], v, rtol=1e-6, err_msg=name)
 
 
 def test_release_bands_finds_each_band_at_the_true_shape():
