@@ -90,3 +90,24 @@ def test_amplitude_solve_in_the_compressed_loss_finds_a_faint_diffuse():
     assert res.converged
     assert res.params["lambert.albedo"] == pytest.approx(0.004, rel=1e-4)
     assert res.params["ggx.alpha"] == pytest.approx(0.05, rel=1e-4)
+
+
+@pytest.mark.parametrize("loss", ["log", "cbrt"])
+def test_texel_blocks_under_the_compressed_losses_equal_one_fit_each(loss, tmp_path):
+    # the block path (solve_many: each texel's own cube-root floor) against fit.fit
+    from brdf.bench.texels import FIT_MODEL, N_SAMPLES, synthetic_texels
+    from brdf.fit.texels import fit_texels, load_maps
+
+    data, _ = synthetic_texels(1, 3, seed=2)
+    fit_texels(FIT_MODEL, data, tmp_path / "m.h5", loss=loss, scheduler="synchronous",
+               block=3, progress=False)
+    maps = load_maps(tmp_path / "m.h5")
+    got = maps.params.reshape(3, -1)
+    for t in range(3):
+        sl = slice(t * N_SAMPLES, (t + 1) * N_SAMPLES)
+        one = fit.fit(FIT_MODEL, {k: (v[sl] if k != "wavelengths" else v)
+                                  for k, v in data.items()}, loss=loss, measure_eval=False)
+        assert one.options["solver"] == "compiled"
+        # the same kernels on the same arrays: equal to rounding of the summation order
+        np.testing.assert_allclose(got[t], one.theta, rtol=1e-9)
+        assert maps.cost.reshape(3)[t] == pytest.approx(one.metrics["cost"], rel=1e-9)
