@@ -323,8 +323,9 @@ def fit(
         raise BRDFValueError(f"solver must be one of {SOLVERS}; got {solver!r}")
     if not isinstance(n_starts, int | np.integer) or n_starts < 1:
         raise BRDFValueError(f"n_starts must be an integer >= 1; got {n_starts!r}")
-    if max_seconds is not None and not (isinstance(max_seconds, int | float | np.number)
-                                        and math.isfinite(max_seconds) and max_seconds > 0):
+    if max_seconds is not None and (isinstance(max_seconds, bool) or not (
+            isinstance(max_seconds, int | float | np.number)
+            and math.isfinite(max_seconds) and max_seconds > 0)):
         raise BRDFValueError(f"max_seconds must be a finite number of seconds > 0 or None; "
                              f"got {max_seconds!r}")
     fd = as_fit_data(data, nan_policy=nan_policy)
@@ -355,6 +356,8 @@ def _fit(model_or_name, fd, loss, **kw) -> FitResult:
         if kw.get("deadline") is not None and time.perf_counter() >= kw["deadline"]:
             break  # the time budget is spent: the families not begun are not fitted
         tried[_family(alt)] = _fit_one(alt, fd, loss, **kw)
+    if len(tried) == 1:
+        return res
     best = min(tried.values(), key=lambda r: r.bic if math.isfinite(r.bic) else math.inf)
     best.options["fresnel_families"] = {k: float(r.bic) for k, r in tried.items()}
     return best

@@ -38,6 +38,6 @@ def test_a_spent_budget_keeps_the_best_point_and_says_unfinished(data):
 
 
 def test_max_seconds_must_be_positive(data):
-    for bad in (0, -1.0, float("nan"), "5"):
+    for bad in (0, -1.0, float("nan"), "5", True):
         with pytest.raises(BRDFValueError, match="max_seconds"):
             fit.fit("lambert", data, max_seconds=bad, measure_eval=False)
