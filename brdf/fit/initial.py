@@ -20,6 +20,7 @@ alpha of 0.01: the local optimiser alone never sees such a narrow lobe from
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -458,8 +459,8 @@ def fresnel_families(spec, model, fixed=None, initial=None) -> list:
     Parameters
     ----------
     spec : any
-        What the caller passed as the model; only a string without ``fresnel`` in it
-        leaves the Fresnel free.
+        What the caller passed as the model; only a spec string of the model grammar
+        (not JSON, not a file) without ``fresnel`` in it leaves the Fresnel free.
     model : model
         ``spec`` resolved (:func:`brdf.fit.least_squares.resolve_model`).
     fixed, initial : mapping or iterable, optional
@@ -477,6 +478,10 @@ def fresnel_families(spec, model, fixed=None, initial=None) -> list:
 
     if not isinstance(spec, str) or "fresnel" in spec.lower():
         return []
+    text = spec.strip()
+    if text.startswith("{") or text.lower().endswith((".json", ".h5", ".hdf5")) or (
+            os.path.exists(text)):
+        return []  # a JSON dict or a file names its model whole
     named = [str(n) for n in (*(fixed or ()), *(initial or ()))]
     if any(n.rsplit(".", 1)[-1].split("[")[0] in _FRESNEL_PARAMS for n in named):
         return []

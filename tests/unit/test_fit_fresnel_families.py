@@ -59,6 +59,8 @@ def test_which_specs_leave_the_fresnel_free():
     assert all(list(a.labels) == list(m.labels) for a in alts)
     assert fresnel_families("lambert+ggx:fresnel=dielectric", m) == []
     assert fresnel_families(m, m) == []  # a model object
+    assert fresnel_families('{"type": "sum", "components": []}', m) == []  # JSON
+    assert fresnel_families("fit.h5", m) == []  # a result file names its model
     assert fresnel_families("lambert+ggx", m, fixed={"ggx.eta": 1.5}) == []
     assert fresnel_families("lambert+ggx", m, initial={"ggx.k": 1.0}) == []
     assert fresnel_families("lambert", fit.resolve_model("lambert")) == []
