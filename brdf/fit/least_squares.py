@@ -226,6 +226,9 @@ def fit(
     model_or_name : model, str or dict
         A model object (its values are the starting point), a name known to
         :func:`brdf.models.create` (``"ggx"``, sums as ``"lambert+ggx"``) or a dict.
+        A spec string that leaves one microfacet lobe's Fresnel free and whose fit
+        ends on a bound or unconverged is fitted with every Fresnel family, the
+        lowest BIC kept (:func:`brdf.fit.initial.fresnel_families`).
     data : Dataset, dict, Table, str or PathLike
         See :func:`brdf.fit.data.as_fit_data` (duck-typed: ``wi``, ``wo``, ``values``
         and optionally ``wavelengths``, ``sigma``).
