@@ -20,6 +20,7 @@ alpha of 0.01: the local optimiser alone never sees such a narrow lobe from
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +30,7 @@ from .layout import Entry
 from .losses import relative_floor
 from .objective import Objective
 
-__all__ = ["Start", "starting_points"]
+__all__ = ["Start", "starting_points", "fresnel_families", "FRESNEL_FAMILIES"]
 
 
 @dataclass
@@ -364,7 +365,12 @@ def starting_points(
             p[e.name] = np.full(e.size, v) if e.name in layout.band_names else v
         points.append(p)
         coords.append(row)
+    clock = getattr(obj, "clock", None)  # the fit's time budget and progress line
     for p, c in zip(points, coords, strict=True):
+        if clock is not None:
+            clock.tick()
+            if cands and clock.over():
+                break  # the time budget is spent: the grid points ranked so far
         vals = {**layout.fixed, **p}
         try:
             if lin:
@@ -382,7 +388,7 @@ def starting_points(
             break
         if all(s.coords.size == 0 or np.max(np.abs(s.coords - c.coords)) > 0.15 for c in chosen):
             chosen.append(s)
-    if lin and nonlin and polish_nfev > 0:
+    if lin and nonlin and polish_nfev > 0 and not (clock is not None and clock.over()):
         chosen = [_polish(obj, s, lin, probes, nonlin, polish_nfev) for s in chosen]
         chosen.sort(key=lambda s: s.cost)
     for s in chosen:  # keep starts off the flat ends of the logistic maps
@@ -433,3 +439,72 @@ def _polish(obj: Objective, s: Start, lin, probes, nonlin, max_nfev: int) -> Sta
         return s
     vals = values_of(sol.x)
     return Start({k: vals[k] for k in s.values}, float(sol.cost), s.coords)
+
+
+#: the Fresnel families tried for the microfacet lobes of a model given by a spec that
+#: leaves the Fresnel free (:func:`fresnel_families`), the spec's own family first
+FRESNEL_FAMILIES = ("dielectric", "schlick", "conductor")
+_FRESNEL_PARAMS = ("eta", "k", "f0")
+_MICROFACET = ("ggx", "beckmann")
+
+
+def fresnel_families(spec, model, fixed=None, initial=None) -> list:
+    """The other Fresnel families of ``model``'s microfacet lobes, as models to fit too.
+
+    A spec such as ``"lambert+ggx"`` leaves the Fresnel free: the parser gives a coated
+    lobe (dielectric), which cannot reach a strong coloured specular (F0 0.9 in one
+    band needs eta ~ 37) and then drains the diffuse albedo to its bound of 0 to pay for
+    the colour.  Schlick's F0 per band and a conductor reach it.
+
+    Parameters
+    ----------
+    spec : any
+        What the caller passed as the model; only a spec string of the model grammar
+        (not JSON, not a file) without ``fresnel`` in it leaves the Fresnel free.
+    model : model
+        ``spec`` resolved (:func:`brdf.fit.least_squares.resolve_model`).
+    fixed, initial : mapping or iterable, optional
+        The fit's fixed and initial values: naming a Fresnel parameter (``eta``, ``k``,
+        ``f0``) pins the family.
+
+    Returns
+    -------
+    list of model
+        One model per other family of :data:`FRESNEL_FAMILIES` (the model's one
+        microfacet lobe switched, its roughness and shadowing kept), or ``[]`` (also for
+        sums of several microfacet lobes).
+    """
+    from .. import models
+
+    if not isinstance(spec, str) or "fresnel" in spec.lower():
+        return []
+    text = spec.strip()
+    if text.startswith("{") or text.lower().endswith((".json", ".h5", ".hdf5")) or (
+            os.path.exists(text)):
+        return []  # a JSON dict or a file names its model whole
+    named = [str(n) for n in (*(fixed or ()), *(initial or ()))]
+    if any(n.rsplit(".", 1)[-1].split("[")[0] in _FRESNEL_PARAMS for n in named):
+        return []
+    is_sum = getattr(model, "name", "") == "sum"
+    comps = list(model.components) if is_sum else [model]
+    lobes = [i for i, c in enumerate(comps) if getattr(c, "name", "") in _MICROFACET]
+    if len(lobes) != 1:  # one lobe (the compiled solver's fast case); sums of lobes pay
+        return []  # a scipy fit per family (18-33 s each on the RGL files)
+    own = comps[lobes[0]].options.get("fresnel")
+    out = []
+    for family in FRESNEL_FAMILIES:
+        if family == own:
+            continue
+        new = list(comps)
+        for i in lobes:
+            c = comps[i]
+            opts = {k: v for k, v in c.options.items() if k != "fresnel"}
+            vals = {k: v for k, v in c.values.items() if k not in _FRESNEL_PARAMS}
+            new[i] = models.create(c.name, fresnel=family, **opts, **vals)
+        alt = new[0]
+        for c in new[1:]:
+            alt = alt + c
+        if is_sum and list(alt.labels) != list(model.labels):
+            return []
+        out.append(alt)
+    return out
