@@ -19,7 +19,8 @@ tables, RGL and MERL files, fit results, per-texel maps) satisfies one contract:
 from ..traits import COLOURS, LOBE_KINDS, Traits, traits_of
 from .bands import at_wavelengths, band_matrix
 from .load import as_material, load
+from .published import published
 from .spec import model_dict, model_of, parse_model
 
 __all__ = ["load", "as_material", "parse_model", "model_dict", "model_of", "Traits", "traits_of",
-           "LOBE_KINDS", "COLOURS", "at_wavelengths", "band_matrix"]
+           "LOBE_KINDS", "COLOURS", "at_wavelengths", "band_matrix", "published"]

@@ -10,8 +10,8 @@ See docs/models.md.
 from . import abc, ashikhmin, compound, diffuse, lafortune, microfacet, phong, sgd, ward  # noqa: F401
 from .base import Model
 from .params import Param, SampledSpectrum
-from .published_fits import published, published_names, published_parameters
+from .published_fits import published_names, published_parameters
 from .registry import available, create, from_dict, model_class, register
 
 __all__ = ["Model", "Param", "SampledSpectrum", "available", "create", "from_dict", "model_class",
-           "published", "published_names", "published_parameters", "register"]
+           "published_names", "published_parameters", "register"]

@@ -7,7 +7,7 @@
 
 This is the microfacet form of the ABC model (Löw et al. 2012, section 5,
 doi:10.1145/2077341.2077350) with the normalisation the published MERL parameter sets
-use (``brdf.models.published``): 1/π (not 1/4) in front of F D G / (cos θi cos θo), and
+use (``brdf.materials.published``): 1/π (not 1/4) in front of F D G / (cos θi cos θo), and
 ``a`` the NDF's amplitude, fitted, not a normalisation constant (so ∫ D cos θh dω is
 not 1).  ``kd`` and ``a`` are per band or channel; ``b``, ``c`` and ``eta`` are one
 value for every band, as published.

@@ -25,7 +25,8 @@ from .._checks import describe, did_you_mean
 from ..errors import BRDFFileNotFoundError, BRDFFormatError, BRDFKeyError, BRDFTypeError
 from .registry import create
 
-__all__ = ["published", "published_names", "published_parameters", "fits_dir", "FILES"]
+__all__ = ["published_names", "published_parameters", "published_model", "fits_dir",
+           "canonical_name", "FILES"]
 
 #: the CSV file of each published model
 FILES = {"abc": "merl_abc_low2012_from_dj_brdf.csv",
@@ -134,38 +135,13 @@ def published_parameters(model: str, material: str,
     return {k: rgb(v) for k, v in _SGD_COLUMNS.items()}
 
 
-def published(model: str, material: str, path: str | os.PathLike | None = None):
-    """The published ``model`` fit of MERL ``material`` as an RGB material.
+def canonical_name(model: str, material: str, path: str | os.PathLike | None = None) -> str:
+    """The table's own name of ``material`` (SGD's ``otherName`` aliases resolved)."""
+    return _table(_check_model(model), str(fits_dir(path)))[1].get(material, material)
 
-    Parameters
-    ----------
-    model : {"abc", "sgd"}
-        Löw et al. 2012 (ABC) or Bagher et al. 2012 (SGD).
-    material : str
-        A MERL material name, e.g. ``"gold-metallic-paint"`` (SGD also accepts the
-        table's ``otherName``, e.g. ``"metallic-gold"``).
-    path : str or os.PathLike, optional
-        The folder holding the CSV tables (default: ``$BRDF_FITS_DIR``, else
-        ``../shared/data/fits`` beside the checkout).
 
-    Returns
-    -------
-    brdf.materials.adapters.FittedMaterial
-        ``.model`` is the :class:`~brdf.models.abc.ABC` or :class:`~brdf.models.sgd.SGD`
-        model with one value per channel; ``eval(wi, wo)`` gives (..., 3) f_r in sr^-1
-        on the R, G, B channels (linear sRGB); it renders and plots as every material.
-
-    Raises
-    ------
-    BRDFKeyError
-        Unknown model or material (with the closest names).
-    BRDFFileNotFoundError
-        The CSV tables are absent.
-    """
-    from ..materials.adapters import FittedMaterial
-    from ..materials.rgb import CHANNELS, DEFAULT_SPACE
-
-    m = create(model, **published_parameters(model, material, path))
-    canonical = _table(model, str(fits_dir(path)))[1].get(material, material)
-    return FittedMaterial(m, channels=CHANNELS, colour_space=DEFAULT_SPACE,
-                          name=f"{model}:{canonical}", source=FILES[model])
+def published_model(model: str, material: str, path: str | os.PathLike | None = None):
+    """The :class:`~brdf.models.abc.ABC` or :class:`~brdf.models.sgd.SGD` model of a MERL
+    material with its published parameters (one value per R, G, B channel);
+    :func:`brdf.materials.published` wraps it as an RGB material."""
+    return create(model, **published_parameters(model, material, path))

@@ -8,7 +8,7 @@
 Bagher, Soler, Holzschuch 2012, "Accurate fitting of measured reflectances using a
 Shifted Gamma micro-facet distribution", Computer Graphics Forum 31(4),
 doi:10.1111/j.1467-8659.2012.03147.x.  Every parameter is per band or channel, as in
-the published MERL fits (``brdf.models.published``).  ``kap`` is the published
+the published MERL fits (``brdf.materials.published``).  ``kap`` is the published
 (fitted) amplitude; :meth:`SGD.ndf_integral` gives ∫ D cos θh dω = kap alpha
 Γ(1 - p, alpha) in closed form and :func:`ndf_normalisation` the kap that makes it 1.
 θi, θo are polar angles (radians) and ``theta0`` may be negative (G1 then starts

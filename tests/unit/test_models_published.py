@@ -18,7 +18,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from brdf import models
+from brdf import materials, models
 from brdf.errors import BRDFFileNotFoundError, BRDFKeyError, BRDFValueError
 from brdf.models.published_fits import fits_dir, published_names, published_parameters
 from brdf.models.sgd import ndf_normalisation, upper_gamma
@@ -127,7 +127,7 @@ def test_every_published_material_matches_independent_transcription(fits, name):
     worst, spec_seen = 0.0, 0
     for material in names:
         q = published_parameters(name, material, fits)
-        got = models.published(name, material, fits).eval(wi, wo)
+        got = materials.published(name, material, fits).eval(wi, wo)
         assert got.shape == (ti.size, 3)
         ref = np.array([[REFS[name](q, *a, ch) for ch in range(3)]
                         for a in zip(ti, pi_, to, po, strict=True)])
@@ -228,7 +228,7 @@ def test_albedo_finite(fits, name):
     # albedo by the toolkit's quadrature (the published fits are not all energy conserving:
     # the numbers are reported, not bounded by 1)
     for material in ("gold-metallic-paint", "blue-acrylic", "white-diffuse-bball"):
-        m = models.published(name, material, fits).model
+        m = materials.published(name, material, fits).model
         wi = _vec(np.radians([0.0, 45.0, 80.0]), np.zeros(3))
         a = m.albedo(wi, WL)
         assert a.shape == (3, 3)
@@ -253,13 +253,13 @@ def test_parameter_errors():
 
 def test_loader_errors(fits, tmp_path):
     with pytest.raises(BRDFKeyError, match="did you mean 'gold-metallic-paint'"):
-        models.published("abc", "gold-metalic-paint", fits)
+        materials.published("abc", "gold-metalic-paint", fits)
     with pytest.raises(BRDFKeyError, match="did you mean 'abc'"):
-        models.published("abd", "gold-metallic-paint", fits)
+        materials.published("abd", "gold-metallic-paint", fits)
     with pytest.raises(BRDFFileNotFoundError, match="published MERL fits were not found"):
-        models.published("abc", "gold-metallic-paint", tmp_path / "nowhere")
+        materials.published("abc", "gold-metallic-paint", tmp_path / "nowhere")
     # SGD's otherName is accepted and gives the same parameters
-    assert models.published("sgd", "metallic-gold", fits).name == "sgd:gold-metallic-paint"
+    assert materials.published("sgd", "metallic-gold", fits).name == "sgd:gold-metallic-paint"
     assert (published_parameters("sgd", "metallic-gold", fits)
             == published_parameters("sgd", "gold-metallic-paint", fits))
 
@@ -272,7 +272,7 @@ def test_registry_spec_and_material(fits):
     assert m.traits.colour == "rgb"
     wi, wo = _vec(np.array([0.4]), np.array([0.0])), _vec(np.array([0.45]), np.array([np.pi]))
     np.testing.assert_allclose(m.eval(wi, wo), MODELS["abc"]().eval(wi, wo, WL), rtol=1e-14)
-    pub = models.published("sgd", "gold-metallic-paint", fits)
+    pub = materials.published("sgd", "gold-metallic-paint", fits)
     back = materials.load(materials.spec.spec_text(pub))
     np.testing.assert_allclose(back.eval(wi, wo), pub.eval(wi, wo), rtol=1e-14)
     assert models.from_dict(pub.model.to_dict()).values.keys() == pub.model.values.keys()
