@@ -191,7 +191,7 @@ def njit(*args, **kwargs):
     Examples
     --------
     >>> from brdf._jit import njit
-    >>> @njit(cache=True)
+    >>> @njit  # a kernel in a module file takes cache=True; a doctest has no file to cache for
     ... def twice(x):
     ...     return 2 * x
     >>> twice(3)
