@@ -29,7 +29,7 @@ from .._atomic import atomic_path
 from .._checks import as_float_array
 from .._paths import require_file
 from ..errors import BRDFFormatError, BRDFValueError
-from ._pairs import direction_pairs
+from ._pairs import direction_pairs, rgb_eval
 
 __all__ = [
     "MERLMaterial", "read_merl", "write_merl", "merl_from_material", "merl_axes_values",
@@ -285,16 +285,7 @@ def write_merl(path: str | os.PathLike, material) -> None:
 
 
 def _rgb_eval(material, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
-    """``material.eval`` as (N, 3): RGB as it is, grey copied to the three channels."""
-    v = np.asarray(material.eval(wi, wo), dtype=float)
-    if v.shape == (wi.shape[0],):
-        return np.repeat(v[:, None], 3, axis=1)
-    if v.shape != (wi.shape[0], 3):
-        raise BRDFValueError(
-            f"material must evaluate to RGB (N, 3) or grey (N,) values for MERL; "
-            f"{type(material).__name__}.eval gives shape {v.shape[1:] or '()'} per pair "
-            "(a spectral material: convert it to RGB first)")
-    return v
+    return rgb_eval(material, wi, wo, "MERL")
 
 
 def merl_from_material(material, *, block: int = 1 << 16, progress: bool | None = None

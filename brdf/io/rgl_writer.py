@@ -49,6 +49,7 @@ from .._checks import describe
 from ..errors import BRDFValueError
 from ..models.ndf_tabulated import default_nodes, ndf_from_retroreflection
 from ._marginal2d import Marginal2D
+from ._pairs import rgb_eval
 from .tensor_file import write_tensor_file
 
 __all__ = ["rgl_fields", "write_rgl", "resampling_error"]
@@ -70,16 +71,7 @@ def _theta2u(theta):
 
 
 def _rgb_eval(material, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
-    """``material.eval`` as (N, 3): RGB as it is, grey copied to the three channels."""
-    v = np.asarray(material.eval(wi, wo), dtype=float)
-    if v.shape == (wi.shape[0],):
-        return np.repeat(v[:, None], 3, axis=1)
-    if v.shape != (wi.shape[0], 3):
-        raise BRDFValueError(
-            f"material must evaluate to RGB (N, 3) or grey (N,) values for an RGB .bsdf; "
-            f"{type(material).__name__}.eval gives shape {v.shape[1:] or '()'} per pair"
-        )
-    return v
+    return rgb_eval(material, wi, wo, "an RGB .bsdf")
 
 
 class _Channels:

@@ -230,7 +230,12 @@ def test_mitsuba_spectral_loads_the_written_file(tmp_path):
     for i, (a, b) in enumerate(zip(v[0], v[1], strict=True)):
         si.wi = mi.Vector3f(*a)
         got[i] = np.array(bsdf.eval(ctx, si, mi.Vector3f(*b)), dtype=float)
-    ref = material.eval(v[0], v[1], wavelength=lam) * v[1][:, 2:3]
+    # the source on the file's own wavelengths, linear between them as Mitsuba reads them
+    # (an RGB material's spectrum is exact under D65 on the band grid it is asked on, so
+    # it is asked on the grid the file stores)
+    wl_file = read_rgl(path).wavelengths
+    full = material.eval(v[0], v[1], wavelength=wl_file)
+    ref = np.stack([np.interp(lam, wl_file, row) for row in full]) * v[1][:, 2:3]
     rel = np.abs(got - ref) / (np.abs(ref) + 0.01 * np.abs(ref).mean())
     median, p99 = SOURCES["lambert:albedo=0.5+ggx:alpha=0.2"]
     assert np.median(rel) < median and np.quantile(rel, 0.99) < p99
