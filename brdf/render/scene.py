@@ -257,10 +257,31 @@ class Scene:
                 raise BRDFTypeError(
                     f"scene.objects[{i}] must be a Sphere, Plane or SwatchGrid; got {describe(obj)}"
                 )
+        self._check_point_lights()
         for name in ("width", "height"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise BRDFValueError(f"scene.{name} must be a positive integer; got {v!r}")
+
+    def _check_point_lights(self) -> None:
+        """Refuse a point light inside a sphere seen from outside: the sphere's outer
+        surface faces away from it everywhere, so the light adds nothing to it (a light
+        exactly on the surface, the limit, is allowed: it lights nothing either, and the
+        renderer's guards keep its image finite)."""
+        for i, light in enumerate(self.lights):
+            if not isinstance(light, PointLight):
+                continue
+            for j, obj in enumerate(self.objects):
+                if not isinstance(obj, Sphere) or obj.flip_normals:
+                    continue
+                d = float(np.linalg.norm(np.asarray(light.position) - np.asarray(obj.center)))
+                if d < obj.radius:
+                    raise BRDFValueError(
+                        f"scene.lights[{i}].position {tuple(np.round(light.position, 6))} lies "
+                        f"inside scene.objects[{j}] (a sphere of radius {obj.radius:.6g}, "
+                        f"distance {d:.6g} from its centre), so it lights none of its outer "
+                        "surface; expected a position outside the sphere (or flip_normals="
+                        "True to render the inside)")
 
     def materials(self) -> list:
         """Every distinct material, in object order (swatches expanded)."""

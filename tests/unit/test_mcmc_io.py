@@ -67,6 +67,40 @@ def test_save_and_load_errors(post, tmp_path):
         Posterior.load(other)
 
 
+def test_a_loaded_posterior_has_no_default_save_path(post, tmp_path):
+    """The backend stored in a chain file is a record: editing it must not choose where
+    save() writes (the same rule as FitResult.default_path)."""
+    import h5py
+
+    path = post.save(tmp_path / "chains.h5")
+    elsewhere = tmp_path / "elsewhere" / "planted.h5"
+    with h5py.File(path, "r+") as f:  # a hostile edit of the stored backend
+        summ = json.loads(f["runs/default"].attrs["summary"])
+        summ["backend"] = str(elsewhere)
+        f["runs/default"].attrs["summary"] = json.dumps(summ)
+    back = Posterior.load(path)
+    assert back.backend == str(elsewhere)  # still reported as the record it is
+    with pytest.raises(BRDFValueError, match=r"path must be given: this posterior was read "
+                                             r"from .*chains\.h5") as err:
+        back.save()
+    assert "\n" not in str(err.value)
+    assert not elsewhere.exists() and not elsewhere.parent.exists()
+    # an explicit path still works, and what it writes loads back the same
+    again = back.save(tmp_path / "copy.h5")
+    assert Posterior.load(again).to_dict() == back.to_dict()
+
+
+def test_save_refuses_a_target_that_is_not_a_chain_file(post, tmp_path):
+    target = tmp_path / "fit.h5"
+    target.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 200)  # an HDF5 signature, no file
+    with pytest.raises(BRDFFormatError, match="fit.h5"):
+        post.save(target)
+    folder = tmp_path / "folder.h5"
+    folder.mkdir()
+    with pytest.raises(BRDFFormatError, match="folder.h5.* is a folder"):
+        post.save(folder)
+
+
 def test_sample_with_a_backend_saves_a_loadable_result(tmp_path):
     path = tmp_path / "run.h5"
     post = sample(MODEL, _data(60, 3), fixed=FIXED, max_steps=60, check_every=30,

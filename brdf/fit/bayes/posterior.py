@@ -114,6 +114,9 @@ class Posterior:
     colour: dict | None = None
     chains: np.ndarray | None = None  # (ensembles, draws, D) natural, as diagnosed
     tau_report: dict = field(default_factory=dict)
+    #: the chain file this result was read from (:meth:`load`); such a result has no
+    #: default save path (``backend`` then is a record from an untrusted file)
+    loaded_from: Path | None = field(default=None, compare=False, repr=False)
 
     # ---------------------------------------------------------- verdict
     @property
@@ -382,55 +385,72 @@ class Posterior:
         ----------
         path : str or Path, optional
             A chain file (created when missing); default the run's own ``backend``.
+            A posterior read by :meth:`load` has no default: the ``backend`` stored in
+            that file is a record, and a file handed over by someone else must not
+            decide where this process writes.
 
         Returns
         -------
         Path
             The file written.
-        """
-        import h5py
 
+        Raises
+        ------
+        BRDFValueError
+            No path given and none to default to.
+        BRDFFormatError
+            The target exists and is not a chain file.
+        """
         from ... import _hdf5
+        from ..._atomic import file_lock
         from .chains import _check_kind
 
+        if path is None and self.loaded_from is not None:
+            raise BRDFValueError(
+                f"path must be given: this posterior was read from "
+                f"{str(self.loaded_from)[:80]!r}, whose stored backend is a record, not a "
+                "place to write; expected e.g. save('chains.h5')")
         if path is None and self.backend is None:
             raise BRDFValueError("path must be given: this posterior has no chain file "
                                  "(backend=None); expected e.g. save('chains.h5')")
         path = Path(self.backend if path is None else path)
-        if path.exists():
-            with _hdf5.open_untrusted(path) as f:
+        with file_lock(path):  # the chain writers of brdf.fit.sample hold the same lock
+            if not path.exists():
+                path.parent.mkdir(parents=True, exist_ok=True)
+                with _hdf5.atomic_h5(path, "chains"):
+                    pass  # a new, empty chain file of the current format
+            with _hdf5.open_untrusted(path, mode="r+") as f:
                 _check_kind(f, path)
-        else:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            with _hdf5.atomic_h5(path, "chains"):
-                pass  # a new, empty chain file of the current format
+                self._write(f)
+        return path
+
+    def _write(self, f) -> None:
+        """The groups of :meth:`save` into the open chain file ``f``."""
         st = self.start
         d = self.post.data
-        with h5py.File(path, "a") as f:
-            g = f.require_group(f"runs/{self.run}")
-            g.attrs["summary"] = self.to_json()
-            g.attrs["labels"] = json.dumps(self.labels)
-            g.attrs["model"] = json.dumps(to_jsonable(st.model.to_dict()))
-            if "posterior" in g:
-                del g["posterior"]
-            p = g.create_group("posterior")
-            p.attrs["start"] = st.to_json()
-            arrays = {"draws": self.draws, "tau": self.tau, "ess": self.ess,
-                      "ess_tail": self.ess_tail, "rhat": self.rhat,
-                      "start_theta": st.theta, "start_covariance": st.covariance,
-                      "start_correlation": st.correlation,
-                      "wi": d.wi, "wo": d.wo, "values": d.values, "mask": d.mask}
-            if self.chains is not None:
-                arrays["chains"] = self.chains
-            if d.sigma is not None:
-                arrays["sigma"] = d.sigma
-            if d.wavelengths is not None:
-                arrays["wavelengths"] = d.wavelengths
-            if st.wavelengths is not None:
-                arrays["start_wavelengths"] = st.wavelengths
-            for k, v in arrays.items():
-                p.create_dataset(k, data=np.asarray(v))
-        return path
+        g = f.require_group(f"runs/{self.run}")
+        g.attrs["summary"] = self.to_json()
+        g.attrs["labels"] = json.dumps(self.labels)
+        g.attrs["model"] = json.dumps(to_jsonable(st.model.to_dict()))
+        if "posterior" in g:
+            del g["posterior"]
+        p = g.create_group("posterior")
+        p.attrs["start"] = st.to_json()
+        arrays = {"draws": self.draws, "tau": self.tau, "ess": self.ess,
+                  "ess_tail": self.ess_tail, "rhat": self.rhat,
+                  "start_theta": st.theta, "start_covariance": st.covariance,
+                  "start_correlation": st.correlation,
+                  "wi": d.wi, "wo": d.wo, "values": d.values, "mask": d.mask}
+        if self.chains is not None:
+            arrays["chains"] = self.chains
+        if d.sigma is not None:
+            arrays["sigma"] = d.sigma
+        if d.wavelengths is not None:
+            arrays["wavelengths"] = d.wavelengths
+        if st.wavelengths is not None:
+            arrays["start_wavelengths"] = st.wavelengths
+        for k, v in arrays.items():
+            p.create_dataset(k, data=np.asarray(v))
 
     @classmethod
     def load(cls, path: str | Path, run: str = "default") -> Posterior:
@@ -507,4 +527,4 @@ class Posterior:
             coverage=summ.get("predictive_check"), n_train=int(summ["n_train"]),
             n_heldout=int(summ["n_heldout"]), backend=summ.get("backend"), run=run,
             options=o, colour=summ.get("colour"), chains=arr.get("chains"),
-            tau_report=summ.get("tau_report") or {})
+            tau_report=summ.get("tau_report") or {}, loaded_from=path)

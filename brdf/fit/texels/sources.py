@@ -58,22 +58,43 @@ class BlockSpec:
             return self._load_table()
         if self.kind == "rows-memory":
             return [(k, self._pick(self.arrays, r, 0)) for k, r in self.rows.items()]
-        import h5py
-
-        with h5py.File(self.path, "r") as f:
-            spans = [r if isinstance(r, tuple) else (int(r.min()), int(r.max()) + 1)
-                     for r in self.rows.values()]
-            lo = min(s[0] for s in spans)
-            hi = max(s[1] for s in spans)
-            total = sum(s[1] - s[0] for s in spans)
+        spans = [r if isinstance(r, tuple) else (int(r.min()), int(r.max()) + 1)
+                 for r in self.rows.values()]
+        lo = min(s[0] for s in spans)
+        hi = max(s[1] for s in spans)
+        total = sum(s[1] - s[0] for s in spans)
+        with self._open() as f:
             if hi - lo <= 2 * total + 4096:  # one read of the block's span
-                arrays = {k: f[k][lo:hi] for k in _FIELDS}
+                arrays = self._read(f, lo, hi)
                 return [(k, self._pick(arrays, r, lo)) for k, r in self.rows.items()]
             out = []
             for k, r in self.rows.items():  # scattered texels: one read per texel span
                 a, b = r if isinstance(r, tuple) else (int(r.min()), int(r.max()) + 1)
-                out.append((k, self._pick({n: f[n][a:b] for n in _FIELDS}, r, a)))
+                out.append((k, self._pick(self._read(f, a, b), r, a)))
             return out
+
+    def _open(self):
+        """The measurement file, reopened by the task through the safe layer (it may have
+        been replaced since the client's scan)."""
+        from ... import _hdf5
+
+        return _hdf5.open_untrusted(self.path, "measurement")
+
+    def _read(self, f, lo: int, hi: int) -> dict:
+        """Rows ``[lo, hi)`` of every field, each a 1-d-or-more array of ``hi - lo`` rows."""
+        from ... import _hdf5
+
+        label = repr(self.path)
+        out = {}
+        for k in _FIELDS:
+            ds = f.get(k)
+            if ds is None or not hasattr(ds, "shape") or len(ds.shape) < 1 \
+                    or ds.shape[0] < hi:
+                shown = "missing" if ds is None else f"shape {getattr(ds, 'shape', None)}"
+                raise BRDFFormatError(f"file {label}: dataset {k!r} is {shown}; expected "
+                                      f"at least {hi} rows (the rows of its positions)")
+            out[k] = _hdf5.read(ds, label, slice(lo, hi))
+        return out
 
     def load_rows(self) -> tuple[np.ndarray, dict, np.ndarray] | None:
         """The block's samples in one piece: ``(offsets, data, counts)``, the texels'
@@ -99,12 +120,10 @@ class BlockSpec:
         if self.kind == "rows-memory":
             arrays, base = self.arrays, 0
         else:
-            import h5py
-
             lo = index.start if isinstance(index, slice) else int(index.min())
             hi = index.stop if isinstance(index, slice) else int(index.max()) + 1
-            with h5py.File(self.path, "r") as f:
-                arrays, base = {k: f[k][lo:hi] for k in _FIELDS}, lo
+            with self._open() as f:
+                arrays, base = self._read(f, lo, hi), lo
         sel = slice(index.start - base, index.stop - base) if isinstance(index, slice) \
             else index - base
         d = {k: arrays[k][sel] for k in _FIELDS}
@@ -256,9 +275,13 @@ def _from_file(path: Path) -> TexelSource:
                     f"data {str(path)!r} has no positions: a per-texel fit needs a spatially "
                     "varying dataset (samples with x, y positions) or a store table with x, y axes")
             pos = f["positions"]
+            label = repr(str(path))
+            if not hasattr(pos, "shape") or len(pos.shape) != 2 or pos.shape[1] < 2:
+                raise BRDFFormatError(f"file {label}: positions has shape "
+                                      f"{getattr(pos, 'shape', None)}; expected (n, 2)")
             n = int(pos.shape[0])
-            ux, uy, has, runs = _grid_of(lambda a, b: pos[a:b], n)
-            wl = f["wavelengths"][()] if "wavelengths" in f else None
+            ux, uy, has, runs = _grid_of(lambda a, b: _hdf5.read(pos, label, slice(a, b)), n)
+            wl = _hdf5.read(f["wavelengths"], label) if "wavelengths" in f else None
             quantity = str(f.attrs.get("quantity", "brdf"))
             units = str(pos.attrs.get("units", "1"))
             return TexelSource(ux, uy, has, wavelengths=wl, quantity=quantity, kind="rows-file",
