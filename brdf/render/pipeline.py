@@ -233,6 +233,7 @@ def render(scene: Scene, *, wavelengths=None, observer: str = "CIE 1931 2",
     """
     if not isinstance(scene, Scene):
         raise BRDFValueError(f"scene must be a brdf.render.Scene; got {type(scene).__name__}")
+    scene._check_point_lights()  # again: lights or objects may have changed since Scene()
     wl = DEFAULT_WAVELENGTHS if wavelengths is None else as_float_array(wavelengths, "wavelengths")
     wl = np.atleast_1d(wl).astype(float)
     if wl.ndim != 1 or wl.size < 1 or np.any(np.diff(wl) <= 0) or wl[0] <= 0:

@@ -41,6 +41,14 @@ def test_the_check_uses_the_sphere_centre_and_radius_and_every_light():
     Scene([Sphere(mat, radius=3.0, flip_normals=True)], [PointLight("D65", 1.0, (0, 0, 1))])
 
 
+def test_a_light_moved_inside_after_the_scene_was_made_is_refused_by_render():
+    scene = default_scene(_lambert(), [PointLight("D65", 1.0, (0.0, 0.0, 3.0))], width=4,
+                          height=4)
+    scene.lights[0].position = np.array([0.0, 0.0, 0.2])
+    with pytest.raises(BRDFValueError, match=r"scene.lights\[0\].*inside scene.objects\[0\]"):
+        render(scene)
+
+
 def test_a_point_light_just_outside_still_lights_the_sphere():
     # |p| = 1.5 on +z: the cap facing it is lit (the refusal is not over-eager)
     img, _ = render(default_scene(_lambert(), [PointLight("D65", 1.0, (0.0, 0.0, 1.5))],
