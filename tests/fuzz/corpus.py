@@ -81,9 +81,10 @@ def run(n: int, code: Path, timeout: float, budget: int, start: int = 0,
                     examples[reader].append({"case": i, "format": fmt, "kind": kind,
                                              "mutation": what, **ans})
                 dst.unlink(missing_ok=True)
-                if out is not None and (i - start + 1) % 500 == 0:  # partial counts so far
+                if out is not None and (i - start + 1) % 100 == 0:  # partial report so far
                     out.write_text(json.dumps({"done": i - start + 1, "counts": {
-                        k: dict(v) for k, v in sorted(counts.items())}}, indent=1))
+                        k: dict(v) for k, v in sorted(counts.items())},
+                        "examples": examples}, indent=1))
         finally:
             worker.close()
     return {"n": n, "seconds": round(time.perf_counter() - t0, 1), "code": str(code),
