@@ -30,9 +30,10 @@ def test_a_spent_budget_keeps_the_best_point_and_says_unfinished(data):
     res = fit.fit("lambert+ggx+ggx", data, max_seconds=0.05, measure_eval=False)
     assert res.fit_status.split(",")[0] == "time_budget" and not res.converged
     assert "time budget" in res.message
-    # checked at every evaluation (~2 ms here, 0.23 s measured in all at load ~3): one
-    # evaluation and the result's bookkeeping past the budget, not the fit (~1 s)
-    assert res.fit_seconds < 0.05 + 0.8 < full.fit_seconds
+    # the budget is checked at every evaluation: the spent run stops after a fraction of
+    # the full fit's evaluations (counted, not timed: a timed bound fails on a fast or a
+    # loaded machine)
+    assert res.nfev < full.nfev
     assert np.all(np.isfinite(res.theta))
     assert full.metrics["cost"] <= res.metrics["cost"] * (1 + 1e-12)
 
